@@ -1,0 +1,48 @@
+"""AHSL ground-wire detector (pure vision on numpy arrays).
+
+>>> import detector
+>>> det = detector.load()            # the bundled model, or detector.load("model.npz")
+>>> d = det.detect(image)            # (H, W) or (H, W, 3) uint8
+>>> d.found, d.theta_deg, d.lambda_px
+"""
+
+from ._validate import DetectorError
+from .bench import run_bench
+from .core import NO_WIRE_LAMBDA, Detection, Detector, Params, default_model_path, load
+from .features import patch_features
+from .filter import adaptive_c, homomorphic
+from .lbp import lbp
+from .line import fit_line, line_from_theta_lambda, ransac_iterations, theta_lambda_from_line
+from .metrics import evaluate, is_correct
+from .patches import grid_boxes, patch_count, stride
+from .svm import RBFDecision, fit_svm
+from .train import choose_thresholds, sample_boxes, train
+
+__all__ = [
+    "DetectorError",
+    "Detection",
+    "Detector",
+    "Params",
+    "NO_WIRE_LAMBDA",
+    "load",
+    "default_model_path",
+    "lbp",
+    "homomorphic",
+    "adaptive_c",
+    "grid_boxes",
+    "patch_count",
+    "stride",
+    "patch_features",
+    "RBFDecision",
+    "fit_svm",
+    "fit_line",
+    "ransac_iterations",
+    "theta_lambda_from_line",
+    "line_from_theta_lambda",
+    "train",
+    "sample_boxes",
+    "choose_thresholds",
+    "evaluate",
+    "is_correct",
+    "run_bench",
+]

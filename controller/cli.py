@@ -1,0 +1,314 @@
+"""The ``wiregrasp`` command (CONVENTIONS §4).
+
+Every subcommand has ``--help``, exits 0 on success and 2 on bad usage or bad input with one line
+on stderr that says what was wrong and what to do.  ``--json PATH`` writes the command's figures
+as one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import sim  # noqa: F401  (selects headless rendering before mujoco is imported)
+
+__all__ = ["main", "build_parser", "UsageError"]
+
+
+class UsageError(ValueError):
+    """A bad argument or input the command line should report in one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports errors in one line and exits 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"{text!r} must be within 0 and 2**32 - 1")
+    return value
+
+
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be within 0 and 1")
+    return value
+
+
+def _write_json(path: str | None, payload: dict) -> None:
+    if path:
+        from sim.dataset import atomic_write_bytes
+
+        text = json.dumps(payload, indent=2, default=float) + "\n"
+        atomic_write_bytes(Path(path), text.encode())
+
+
+def _workers(text: str) -> int:
+    value = _positive_int(text)
+    if value > 64:
+        raise argparse.ArgumentTypeError(f"{text!r}: at most 64 workers")
+    return value
+
+
+# ---------------------------------------------------------------------------- generate
+def cmd_generate(args: argparse.Namespace) -> int:
+    from sim.generate import generate
+
+    summary = generate(args.set, args.count, args.seed, args.out, workers=args.workers,
+                       progress=not args.quiet)
+    if summary.rendered == 0 and summary.skipped == args.count:
+        print(f"{args.out} already holds this complete set ({args.count} frames); nothing to do")
+    else:
+        print(summary.line())
+    _write_json(args.json, {
+        "set": summary.set, "count": summary.count, "rendered": summary.rendered,
+        "skipped": summary.skipped, "wall_s": summary.wall_s, "frames_per_s": summary.fps,
+        "seconds_per_frame": summary.seconds_per_frame, "workers": args.workers,
+    })
+    return 0
+
+
+# ---------------------------------------------------------------------------- detector commands
+def _load_method(method: str, model: str | None):
+    import detector
+
+    if method != "ahsl":
+        raise UsageError(f"method {method!r} is not available yet; use --method ahsl")
+    return detector.load(model)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    import detector
+    from sim.dataset import open_dataset, training_patches
+
+    if args.method != "ahsl":
+        raise UsageError(f"training {args.method!r} is not available yet; use --method ahsl")
+    rng = np.random.default_rng(args.seed)
+    samples = []
+    from tqdm import tqdm
+
+    sets = [open_dataset(d) for d in args.data]
+    total = sum(len(s) for s in sets)
+    with tqdm(total=total, desc="patches", unit="frame", disable=args.quiet) as bar:
+        for ds in sets:
+            for img, boxes, labels, row in training_patches(ds, args.patch_size, rng,
+                                                            per_image=args.per_image):
+                truth = {k: row[k] for k in ("has_wire", "theta_deg", "lambda_px")}
+                samples.append((img, boxes, labels, truth))
+                bar.update(1)
+    det = detector.train(
+        samples, beta=args.beta, filter=args.filter, m=args.patch_size, P=args.lbp_points,
+        R=args.lbp_radius, C=args.C, gamma=args.gamma, grid_search=args.grid_search, rng=rng,
+    )
+    det.training["data"] = [str(Path(d).name) for d in args.data]
+    path = det.save(args.out)
+    info = det.training
+    print(f"trained {args.method} on {total} frames ({info.get('n_train')} patches, "
+          f"{info.get('n_support')} support vectors) -> {path}")
+    _write_json(args.json, {"model": str(path), "params": det.params.__dict__, **info})
+    return 0
+
+
+def _print_evaluation(res: dict) -> None:
+    print(f"{res['method']}: accuracy {res['accuracy']:.3f} ({res['correct']}/{res['n']}), "
+          f"{res['ms_per_frame']:.2f} ms/frame")
+    for key in ("by_light_bucket", "by_has_wire"):
+        part = res.get(key) or {}
+        if part:
+            cells = ", ".join(
+                f"{k} {v['accuracy']:.3f} (n={v['n']})" if isinstance(v, dict) else f"{k} {v}"
+                for k, v in part.items()
+            )
+            print(f"  {key.replace('_', ' ')}: {cells}")
+    extra = {k: res[k] for k in ("mean_abs_dtheta_deg", "mean_abs_dlambda_px", "misses",
+                                 "wrong_line", "false_alarms") if k in res}
+    if extra:
+        print("  " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
+                               for k, v in extra.items()))
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    import detector
+    from sim.dataset import open_dataset
+
+    ds = open_dataset(args.data)
+    det = _load_method(args.method, args.model)
+    n = min(len(ds), args.limit) if args.limit else len(ds)
+    from tqdm import tqdm
+
+    frames = ((ds.image(i), ds.rows[i]) for i in range(n))
+    frames = tqdm(frames, total=n, desc=f"evaluate {args.method}", unit="frame",
+                  disable=args.quiet)
+    res = detector.evaluate(det.detect, frames, method=args.method)
+    res["data"] = str(args.data)
+    res["set"] = ds.set
+    _print_evaluation(res)
+    _write_json(args.json, res)
+    return 0
+
+
+def _read_image(path: str):
+    import cv2
+
+    p = Path(path)
+    img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED) if p.is_file() else None
+    if img is None:
+        raise UsageError(f"cannot read image {path}: not a file or not an image OpenCV reads")
+    if img.ndim == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_BGRA2RGB if img.shape[2] == 4 else cv2.COLOR_BGR2RGB)
+    return img
+
+
+def cmd_detect(args: argparse.Namespace) -> int:
+    det = _load_method(args.method, args.model)
+    out = []
+    for path in args.images:
+        d = det.detect(_read_image(path))
+        rec = {"image": path, **d.as_dict()}
+        out.append(rec)
+        print(json.dumps(rec))
+    _write_json(args.json, {"detections": out})
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from controller.bench import run
+
+    figures = run(args)
+    _write_json(args.json, figures)
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from controller.demo import run
+
+    run(args)
+    return 0
+
+
+# ---------------------------------------------------------------------------- parser
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="wiregrasp", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    def common(sp, json_help="write the command's figures as one JSON object"):
+        sp.add_argument("--json", metavar="PATH", help=json_help)
+        sp.add_argument("--quiet", action="store_true", help="no progress bars")
+
+    g = sub.add_parser("generate", help="render a labelled data set (CONVENTIONS §3)")
+    g.add_argument("--set", required=True, choices=["A", "B"],
+                   help="A: older, weathered wire; B: newer, bright wire")
+    g.add_argument("--count", required=True, type=_positive_int, help="number of frames")
+    g.add_argument("--seed", required=True, type=_seed, help="seed of the set")
+    g.add_argument("--out", required=True, help="directory of the set (created, or resumed)")
+    g.add_argument("--workers", type=_workers, default=1,
+                   help="worker processes, each with its own renderer (default 1)")
+    common(g)
+    g.set_defaults(func=cmd_generate)
+
+    t = sub.add_parser("train", help="train a detector on generated data sets")
+    t.add_argument("--data", required=True, nargs="+", metavar="DIR", help="data set(s)")
+    t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (.npz)")
+    t.add_argument("--method", default="ahsl", help="detector method (default ahsl)")
+    t.add_argument("--beta", type=_fraction, default=0.2,
+                   help="mixing coefficient of global features, eq. 12 (default 0.2)")
+    t.add_argument("--filter", choices=["adaptive", "fixed", "off"], default="adaptive",
+                   help="homomorphic filter: adaptive c, fixed c = 0.9, or none (Table II)")
+    t.add_argument("--patch-size", type=_positive_int, default=12, help="patch side m (px)")
+    t.add_argument("--lbp-points", type=_positive_int, default=16, help="LBP P (default 16)")
+    t.add_argument("--lbp-radius", type=float, default=2.0, help="LBP R (default 2)")
+    t.add_argument("--C", type=float, default=None, help="SVM C (default: the model's)")
+    t.add_argument("--gamma", type=float, default=None, help="RBF gamma (default: the model's)")
+    t.add_argument("--grid-search", action="store_true", help="GridSearchCV over (C, gamma)")
+    t.add_argument("--per-image", type=_positive_int, default=40,
+                   help="training patches drawn per frame (default 40)")
+    t.add_argument("--seed", type=_seed, default=0, help="seed of patch sampling and training")
+    common(t)
+    t.set_defaults(func=cmd_train)
+
+    e = sub.add_parser("evaluate", help="accuracy (CONVENTIONS §1) of a method on a data set")
+    e.add_argument("--data", required=True, metavar="DIR")
+    e.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
+    e.add_argument("--method", default="ahsl", help="detector method (default ahsl)")
+    e.add_argument("--limit", type=_positive_int, default=None, help="first N frames only")
+    common(e)
+    e.set_defaults(func=cmd_evaluate)
+
+    d = sub.add_parser("detect", help="detect the wire in images: one JSON line per image")
+    d.add_argument("images", nargs="+", metavar="IMAGE")
+    d.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
+    d.add_argument("--method", default="ahsl", help="detector method (default ahsl)")
+    common(d)
+    d.set_defaults(func=cmd_detect)
+
+    b = sub.add_parser("bench", help="speed figures, each beside its peer in the same run")
+    b.add_argument("--only", choices=["all", "detector", "sim"], default="all",
+                   help="which figures to measure (default all)")
+    b.add_argument("--frames", type=_positive_int, default=40,
+                   help="frames per measurement (default 40)")
+    b.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
+    b.add_argument("--seed", type=_seed, default=2024, help="seed of the rendered frames")
+    common(b)
+    b.set_defaults(func=cmd_bench)
+
+    m = sub.add_parser("demo", help="the main job on defaults (see the README)")
+    m.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
+    m.add_argument("--frames", type=_positive_int, default=12,
+                   help="frames per set (default 12)")
+    m.add_argument("--seed", type=_seed, default=7, help="seed (default 7)")
+    common(m)
+    m.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from detector import DetectorError
+    from sim.dataset import DatasetError
+    from sim.scene import SceneError
+
+    prog = f"wiregrasp {args.command}"
+    try:
+        return int(args.func(args) or 0)
+    except (UsageError, DatasetError, SceneError, DetectorError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; nothing complete was lost: run the same command again to "
+              "resume", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"{prog}: error: {exc.strerror or exc} ({exc.filename or ''}); check the path and "
+              "free space", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

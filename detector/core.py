@@ -1,0 +1,230 @@
+"""The AHSL detector: filter → patches → features → SVM → RANSAC line → (θ, λ).
+
+A baseline detector is any object with ``detect(image) -> Detection`` (and a ``name``); the
+metrics and the benchmark only use that interface.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import filter as _filter
+from ._validate import DetectorError, as_gray_uint8, check_choice, check_int
+from .features import n_features, patch_features
+from .lbp import _lbp_codes
+from .line import fit_line, line_endpoints, theta_lambda_from_line
+from .model import load_model_file, save_model_file
+from .patches import box_centres_uv, grid_boxes
+from .svm import RBFDecision
+
+__all__ = ["Detection", "Params", "Detector", "load", "default_model_path", "NO_WIRE_LAMBDA"]
+
+NO_WIRE_LAMBDA = 1000.0
+DEFAULT_MODEL_NAME = "ahsl_default.npz"
+
+
+def default_model_path() -> Path:
+    """The bundled model: ``assets/models/ahsl_default.npz`` beside the package."""
+    return Path(__file__).resolve().parent.parent / "assets" / "models" / DEFAULT_MODEL_NAME
+
+
+@dataclass(frozen=True)
+class Params:
+    """Every knob of the method; stored in the model file's metadata.
+
+    ``min_positives`` / ``min_inliers``: a frame with fewer positive patches, or fewer RANSAC
+    inliers, is "no wire" (chosen on training frames by :func:`detector.choose_thresholds`).
+    ``ransac_iterations`` None means eq. 17 (k = 11); the paper used 15.
+    """
+
+    filter: str = "adaptive"
+    beta: float = 0.2
+    m: int = 12
+    P: int = 16
+    R: float = 2.0
+    C: float = 2.0
+    gamma: float = 45.2
+    scaler: str = "none"
+    ransac_threshold_px: float = 9.0
+    ransac_iterations: int | None = None
+    min_positives: int = 4
+    min_inliers: int = 4
+    max_abs_theta_deg: float = 89.0
+
+    def __post_init__(self):
+        check_choice("filter", self.filter, _filter.MODES)
+        check_int("m", self.m, 4, 128)
+        check_int("P", self.P, 1, 64)
+        check_int("min_positives", self.min_positives, 2)
+        check_int("min_inliers", self.min_inliers, 2)
+        if not 0.0 <= float(self.beta) <= 1.0:
+            raise DetectorError(f"beta must be in [0, 1], got {self.beta}")
+        if not float(self.R) > 0:
+            raise DetectorError(f"R must be > 0, got {self.R}")
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One frame's answer. θ = 0 and λ = 1000 when ``found`` is False.
+
+    For drawing: ``centres_uv`` (K, 2) centres of the positive patches, ``inliers`` (K,) mask of
+    the RANSAC inliers among them, ``endpoints_uv`` (2, 2) where the line meets the top and
+    bottom rows (None without a line), ``c`` the filter constant used (nan when off).
+    """
+
+    found: bool
+    theta_deg: float = 0.0
+    lambda_px: float = NO_WIRE_LAMBDA
+    n_patches: int = 0
+    n_positives: int = 0
+    n_inliers: int = 0
+    centres_uv: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    inliers: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    endpoints_uv: np.ndarray | None = None
+    c: float = float("nan")
+
+    def as_dict(self) -> dict:
+        """The JSON face: found, theta_deg, lambda_px (CONVENTIONS §4 `detect`)."""
+        return {
+            "found": bool(self.found),
+            "theta_deg": float(self.theta_deg),
+            "lambda_px": float(self.lambda_px),
+        }
+
+
+class Detector:
+    """AHSL detector: a trained RBF decision plus the method's parameters."""
+
+    name = "ahsl"
+
+    def __init__(self, decision: RBFDecision, params: Params, training: dict | None = None):
+        if decision.n_features != n_features(params.P):
+            raise DetectorError(
+                f"the SVM expects {decision.n_features} features but P={params.P} gives "
+                f"{n_features(params.P)}"
+            )
+        self.decision = decision
+        self.params = params
+        self.training = dict(training or {})
+
+    # -- stages ------------------------------------------------------------------------
+    def prepare(self, image) -> tuple[np.ndarray, np.ndarray | None, float]:
+        """(filtered uint8 image, its LBP codes or None if constant, c) of a raw image."""
+        gray = as_gray_uint8(image, min_side=self.params.m)
+        filt, c = _filter._homomorphic(gray, self.params.filter)
+        if filt.min() == filt.max():
+            return filt, None, c
+        return filt, _lbp_codes(filt, self.params.P, float(self.params.R)), c
+
+    def features(self, filt: np.ndarray, codes: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+        p = self.params
+        return patch_features(filt, codes, boxes, p.m, p.P, p.beta)
+
+    def patch_decisions(self, image) -> tuple[np.ndarray, np.ndarray, tuple[int, int], float]:
+        """(grid boxes (N, 2), SVM decisions (N,), image shape, c); constant image → all −inf."""
+        filt, codes, c = self.prepare(image)
+        boxes = grid_boxes(*filt.shape, self.params.m)
+        if codes is None:
+            return boxes, np.full(len(boxes), -np.inf), filt.shape, c
+        return boxes, self.decision.decision(self.features(filt, codes, boxes)), filt.shape, c
+
+    # -- the face ----------------------------------------------------------------------
+    def detect(self, image, *, rng=None) -> Detection:
+        """Detect the wire in an (H, W) or (H, W, 3) uint8 frame.
+
+        ``rng`` seeds RANSAC (default: a fixed seed 0, so a frame always gives the same
+        answer).
+        """
+        boxes, dec, shape, c = self.patch_decisions(image)
+        return self.detection_from_decisions(boxes, dec, shape, c, rng=rng)
+
+    def detection_from_decisions(self, boxes, dec, shape, c=float("nan"), *, rng=None):
+        """Positive patches → RANSAC line → Detection (the thresholds applied)."""
+        p = self.params
+        pos = dec > 0
+        centres = box_centres_uv(boxes[pos], p.m)
+        fit, theta_lam = self._fit(centres, shape, rng)
+        n_in = fit.n_inliers if fit else 0
+        found = theta_lam is not None and len(centres) >= p.min_positives and n_in >= p.min_inliers
+        common = dict(
+            n_patches=len(boxes),
+            n_positives=len(centres),
+            n_inliers=n_in,
+            centres_uv=centres,
+            inliers=fit.inliers if fit else np.zeros(len(centres), dtype=bool),
+            c=c,
+        )
+        if not found:
+            return Detection(False, **common)
+        return Detection(
+            True,
+            theta_deg=theta_lam[0],
+            lambda_px=theta_lam[1],
+            endpoints_uv=line_endpoints(fit.point, fit.direction, shape),
+            **common,
+        )
+
+    def _fit(self, centres, shape, rng):
+        p = self.params
+        rng = np.random.default_rng(0 if rng is None else rng)
+        fit = fit_line(
+            centres, threshold_px=p.ransac_threshold_px, iterations=p.ransac_iterations, rng=rng
+        )
+        if not fit:
+            return fit, None
+        return fit, theta_lambda_from_line(fit.point, fit.direction, shape, p.max_abs_theta_deg)
+
+    # -- persistence -------------------------------------------------------------------
+    def with_params(self, **changes) -> Detector:
+        """A copy with some parameters changed (e.g. thresholds); the SVM is shared."""
+        return Detector(self.decision, dataclasses.replace(self.params, **changes), self.training)
+
+    def save(self, path) -> Path:
+        """Write the model file (see :mod:`detector.model`) atomically; returns the path."""
+        d = self.decision
+        arrays = {
+            "support_vectors": d.support_vectors,
+            "dual_coef": d.dual_coef,
+            "intercept": np.array([d.intercept]),
+            "scale_mean": d.scale_mean,
+            "scale_std": d.scale_std,
+        }
+        meta = {"method": "ahsl", "params": self.params.to_json(), "training": self.training}
+        return save_model_file(path, arrays, meta)
+
+    def to_sklearn(self):
+        """An sklearn ``SVC`` equivalent to this model's decision (takes scaled features)."""
+        return self.decision.to_sklearn(self.params.C)
+
+
+def load(path=None) -> Detector:
+    """Load a detector; ``None`` loads the bundled ``assets/models/ahsl_default.npz``."""
+    if path is None:
+        path = default_model_path()
+        if not path.is_file():
+            raise DetectorError(
+                f"the bundled model {path} is missing; build it with `wiregrasp train --data "
+                "DIR_A DIR_B --out assets/models/ahsl_default.npz` or pass a model path"
+            )
+    arrays, meta = load_model_file(path)
+    try:
+        raw = dict(meta["params"])
+        params = Params(**{k: raw[k] for k in Params.__dataclass_fields__})
+    except (TypeError, KeyError, ValueError) as exc:
+        raise DetectorError(f"model file {path} has bad parameters ({exc}); retrain it") from None
+    decision = RBFDecision(
+        support_vectors=arrays["support_vectors"],
+        dual_coef=arrays["dual_coef"],
+        intercept=float(arrays["intercept"][0]),
+        gamma=float(params.gamma),
+        scale_mean=arrays["scale_mean"],
+        scale_std=arrays["scale_std"],
+    )
+    return Detector(decision, params, meta.get("training"))

@@ -1,0 +1,163 @@
+"""The wire's line from the positive patch centres (paper §2.4.2, eq. 17) and θ, λ.
+
+RANSAC with a 2-point model over the centres (u, v) of the patches the SVM calls wire: each
+iteration draws two distinct points from the passed-in generator, the inliers are the points
+within ``threshold_px`` (perpendicular distance, pixels) of their line; the hypothesis with the
+most inliers wins (ties: smaller summed inlier distance). The iteration count is eq. 17,
+k = ceil(log(1 − η0) / log(1 − ε²)) with η0 = 0.95, ε = 0.5 (k = 11), unless given (the paper
+used k = 15). All hypotheses are scored at once (vectorised). The winner is refined by total
+least squares (principal axis of the inliers), inliers recomputed against the refined line and
+the fit repeated once.
+
+θ and λ follow CONVENTIONS §1: for the line direction (du, dv) with dv > 0,
+θ = atan2(−du, dv) in degrees and λ = cu − u* with u* the column where the line crosses
+v = cv, (cu, cv) = ((W − 1)/2, (H − 1)/2). A line with |θ| ≥ ``max_abs_theta_deg`` (default 89°,
+nearly horizontal: λ is then ill-defined) is reported as no wire.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "ransac_iterations",
+    "LineFit",
+    "fit_line",
+    "theta_lambda_from_line",
+    "line_from_theta_lambda",
+    "MAX_ABS_THETA_DEG",
+]
+
+MAX_ABS_THETA_DEG = 89.0
+
+
+def ransac_iterations(eta0: float = 0.95, eps: float = 0.5, n: int = 2) -> int:
+    """k of eq. 17: the smallest integer k ≥ log(1 − η0) / log(1 − εⁿ)."""
+    return max(1, math.ceil(math.log(1.0 - eta0) / math.log(1.0 - eps**n) - 1e-12))
+
+
+@dataclass(frozen=True)
+class LineFit:
+    """Result of :func:`fit_line`; falsy when no line was found.
+
+    ``point`` (u, v) on the line and unit ``direction`` (du, dv) with dv ≥ 0; ``inliers`` a
+    boolean mask over the input points.
+    """
+
+    ok: bool
+    point: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    direction: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    inliers: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+    @property
+    def n_inliers(self) -> int:
+        return int(self.inliers.sum())
+
+
+def _tls(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    c = pts.mean(axis=0)
+    d = pts - c
+    cov = d.T @ d
+    evals, evecs = np.linalg.eigh(cov)
+    direction = evecs[:, np.argmax(evals)]
+    if direction[1] < 0 or (direction[1] == 0 and direction[0] < 0):
+        direction = -direction
+    return c, direction
+
+
+def _dist(pts: np.ndarray, point: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    n = np.array([-direction[1], direction[0]])
+    return np.abs((pts - point) @ n)
+
+
+def fit_line(
+    points_uv,
+    *,
+    threshold_px: float = 9.0,
+    iterations: int | None = None,
+    min_points: int = 2,
+    rng=None,
+) -> LineFit:
+    """RANSAC + total-least-squares line through points (K, 2) in (u, v) pixels.
+
+    Returns a falsy :class:`LineFit` when there are fewer than ``max(2, min_points)`` points
+    or all sampled pairs are degenerate. ``rng``: anything ``np.random.default_rng`` takes.
+    """
+    rng = np.random.default_rng(rng)
+    pts = np.asarray(points_uv, dtype=np.float64).reshape(-1, 2)
+    k = len(pts)
+    if k < max(2, min_points):
+        return LineFit(False, inliers=np.zeros(k, dtype=bool))
+    n_iter = ransac_iterations() if iterations is None else max(1, int(iterations))
+    i = rng.integers(0, k, size=n_iter)
+    j = rng.integers(0, k - 1, size=n_iter)
+    j = j + (j >= i)  # a distinct second point
+    d = pts[j] - pts[i]
+    norm = np.hypot(d[:, 0], d[:, 1])
+    good = norm > 0
+    if not np.any(good):
+        return LineFit(False, inliers=np.zeros(k, dtype=bool))
+    i, d, norm = i[good], d[good], norm[good]
+    nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / norm[:, None]  # (T, 2) unit normals
+    offs = np.einsum("tk,tk->t", nrm, pts[i])
+    dist = np.abs(pts @ nrm.T - offs[None, :])  # (K, T)
+    inl = dist <= threshold_px
+    count = inl.sum(axis=0)
+    cost = np.where(inl, dist, 0.0).sum(axis=0)
+    best = np.lexsort((cost, -count))[0]
+    mask = inl[:, best]
+    point, direction = pts[i[best]], d[best] / norm[best]
+    for _ in range(2):
+        if mask.sum() < 2:
+            break
+        point, direction = _tls(pts[mask])
+        mask = _dist(pts, point, direction) <= threshold_px
+    if direction[1] < 0:
+        direction = -direction
+    return LineFit(True, point=point, direction=direction, inliers=mask)
+
+
+def theta_lambda_from_line(
+    point, direction, shape: tuple[int, int], max_abs_theta_deg: float = MAX_ABS_THETA_DEG
+) -> tuple[float, float] | None:
+    """(θ°, λ px) of the line through ``point`` (u, v) along ``direction`` (du, dv).
+
+    ``None`` when the line is (nearly) horizontal, |θ| ≥ ``max_abs_theta_deg``.
+    """
+    du, dv = float(direction[0]), float(direction[1])
+    if dv < 0 or (dv == 0 and du > 0):
+        du, dv = -du, -dv
+    theta = math.degrees(math.atan2(-du, dv))
+    if not abs(theta) < max_abs_theta_deg or dv <= 0:
+        return None
+    h, w = shape
+    cu, cv = (w - 1) / 2.0, (h - 1) / 2.0
+    u_star = float(point[0]) + du / dv * (cv - float(point[1]))
+    return theta, cu - u_star
+
+
+def line_from_theta_lambda(
+    theta_deg: float, lambda_px: float, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """(point (u, v), unit direction (du, dv) with dv > 0) of the line with θ, λ."""
+    h, w = shape
+    cu, cv = (w - 1) / 2.0, (h - 1) / 2.0
+    t = math.radians(theta_deg)
+    direction = np.array([-math.sin(t), math.cos(t)])
+    return np.array([cu - lambda_px, cv]), direction
+
+
+def line_endpoints(point, direction, shape: tuple[int, int]) -> np.ndarray:
+    """(2, 2) [(u0, v0), (u1, v1)]: where the line crosses the top and bottom image rows."""
+    h, _ = shape
+    du, dv = float(direction[0]), float(direction[1])
+    ends = []
+    for v in (0.0, h - 1.0):
+        ends.append((float(point[0]) + du / dv * (v - float(point[1])), v))
+    return np.array(ends)

@@ -1,0 +1,84 @@
+"""Image partition into overlapping m × m patches (paper §2.2.1, eq. 5).
+
+Patches run from the top-left corner, left to right then top to bottom, at stride
+s = round(0.75 m) (m = 12 → s = 9). A patch is named by its box: the (row, col) of its
+top-left pixel; its centre is (row + (m − 1)/2, col + (m − 1)/2) in (v, u) pixel coordinates.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from ._validate import DetectorError, check_int
+
+__all__ = ["stride", "patch_count", "grid_boxes", "box_centres_uv", "patch_index"]
+
+
+def stride(m: int) -> int:
+    """s = round(0.75 · m), at least 1."""
+    return max(1, int(round(0.75 * m)))
+
+
+def patch_count(h: int, w: int, m: int) -> int:
+    """N of eq. 5: (floor((H − m)/s) + 1) · (floor((W − m)/s) + 1); 0 if the image is smaller."""
+    if h < m or w < m:
+        return 0
+    s = stride(m)
+    return ((h - m) // s + 1) * ((w - m) // s + 1)
+
+
+@functools.lru_cache(maxsize=16)
+def _grid(h: int, w: int, m: int) -> np.ndarray:
+    s = stride(m)
+    rows = np.arange(0, h - m + 1, s)
+    cols = np.arange(0, w - m + 1, s)
+    rr, cc = np.meshgrid(rows, cols, indexing="ij")
+    boxes = np.stack([rr.ravel(), cc.ravel()], axis=1).astype(np.int64)
+    boxes.setflags(write=False)
+    return boxes
+
+
+def grid_boxes(h: int, w: int, m: int = 12) -> np.ndarray:
+    """(N, 2) int64 array of the top-left (row, col) of every grid patch (read-only, cached)."""
+    m = check_int("m", m, 2)
+    if h < m or w < m:
+        raise DetectorError(f"a {h}x{w} image holds no {m}x{m} patch; use a smaller m")
+    return _grid(int(h), int(w), m)
+
+
+def box_centres_uv(boxes: np.ndarray, m: int) -> np.ndarray:
+    """(K, 2) float array of patch centres as (u, v) = (col, row) + (m − 1)/2."""
+    boxes = np.asarray(boxes)
+    return boxes[:, ::-1].astype(np.float64) + (m - 1) / 2.0
+
+
+def check_boxes(boxes, shape: tuple[int, int], m: int) -> np.ndarray:
+    """Validate (K, 2) integer boxes fully inside an image of ``shape``; returns int64 array."""
+    b = np.asarray(boxes)
+    if b.ndim != 2 or b.shape[1] != 2 or not np.issubdtype(b.dtype, np.integer):
+        raise DetectorError(
+            f"boxes must be a (K, 2) integer array of patch top-left (row, col), got "
+            f"shape {b.shape} dtype {b.dtype}"
+        )
+    b = b.astype(np.int64)
+    h, w = shape
+    if b.size and (b.min() < 0 or b[:, 0].max() > h - m or b[:, 1].max() > w - m):
+        raise DetectorError(
+            f"boxes must lie inside the {h}x{w} image with the {m}x{m} patch: rows 0..{h - m}, "
+            f"cols 0..{w - m}"
+        )
+    return b
+
+
+@functools.lru_cache(maxsize=16)
+def _offsets(w: int, m: int) -> np.ndarray:
+    r, c = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+    return (r * w + c).ravel().astype(np.int64)
+
+
+def patch_index(boxes: np.ndarray, w: int, m: int) -> np.ndarray:
+    """(K, m·m) flat pixel indices of each box into a C-contiguous image of width ``w``."""
+    base = boxes[:, 0] * w + boxes[:, 1]
+    return base[:, None] + _offsets(int(w), int(m))[None, :]

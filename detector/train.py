@@ -1,0 +1,204 @@
+"""Training the AHSL detector (paper §3.1.1): patches → features → SVC, then thresholds.
+
+``samples`` is an iterable of tuples ``(image, boxes, labels)`` or
+``(image, boxes, labels, truth)``:
+
+- ``image``: (H, W) or (H, W, 3) uint8 frame (any accepted form, see the validator);
+- ``boxes``: (K, 2) int array of patch top-left (row, col), patch size m, anywhere in the image
+  (e.g. from :func:`sample_boxes`);
+- ``labels``: (K,) in {+1 (wire), −1 (background)};
+- ``truth`` (optional): a mapping with ``has_wire, theta_deg, lambda_px`` (CONVENTIONS §3) for
+  the whole frame. Frames with truth are used after fitting to choose the no-wire thresholds
+  (``min_positives``, ``min_inliers``) on their full-grid detections
+  (:func:`choose_thresholds`); with no truth at all the defaults of :class:`Params` stay.
+
+Each image is filtered once and its LBP computed once; features are read at its boxes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+from ._validate import DetectorError, as_gray_uint8, check_int
+from .core import Detector, Params
+from .features import patch_features
+from .filter import _homomorphic
+from .lbp import _lbp_codes
+from .metrics import is_correct
+from .patches import check_boxes, stride
+from .svm import fit_svm
+
+__all__ = ["train", "sample_boxes", "choose_thresholds", "THRESHOLD_CANDIDATES"]
+
+THRESHOLD_CANDIDATES = tuple(range(2, 61))
+
+
+def sample_boxes(
+    mask,
+    m: int = 12,
+    *,
+    n_pos: int = 40,
+    n_neg: int = 40,
+    pos_coverage: float = 0.6,
+    rng=None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Random training boxes from a wire mask (nonzero = visible wire pixel).
+
+    Positives: m × m windows (any position) whose centre pixel is wire and at least
+    ``pos_coverage`` of whose pixels are wire (the paper crops patches inside the wire);
+    negatives: windows with no wire pixel. Up to ``n_pos`` / ``n_neg`` of each, drawn without
+    replacement with ``rng``. Returns (boxes (K, 2) int64, labels (K,) int8).
+    """
+    rng = np.random.default_rng(rng)
+    mk = np.asarray(mask)
+    if mk.ndim == 3:
+        mk = mk[..., 0]
+    if mk.ndim != 2:
+        raise DetectorError(f"mask must be (H, W), got shape {mk.shape}")
+    m = check_int("m", m, 2)
+    h, w = mk.shape
+    if h < m or w < m:
+        raise DetectorError(f"mask {h}x{w} is smaller than one {m}x{m} patch")
+    on = (mk > 0).astype(np.int32)
+    ii = np.zeros((h + 1, w + 1), dtype=np.int64)
+    ii[1:, 1:] = on.cumsum(0).cumsum(1)
+    cov = ii[m:, m:] - ii[:-m, m:] - ii[m:, :-m] + ii[:-m, :-m]  # (h-m+1, w-m+1)
+    c = (m - 1) // 2
+    centre_on = on[c : c + h - m + 1, c : c + w - m + 1] > 0
+    pos = np.flatnonzero((cov >= pos_coverage * m * m) & centre_on)
+    neg = np.flatnonzero(cov == 0)
+    pick_p = rng.choice(pos, size=min(n_pos, pos.size), replace=False) if pos.size else pos
+    pick_n = rng.choice(neg, size=min(n_neg, neg.size), replace=False) if neg.size else neg
+    flat = np.concatenate([pick_p, pick_n])
+    boxes = np.stack(np.divmod(flat, w - m + 1), axis=1).astype(np.int64)
+    labels = np.concatenate([np.ones(pick_p.size), -np.ones(pick_n.size)]).astype(np.int8)
+    return boxes, labels
+
+
+def choose_thresholds(records, candidates=THRESHOLD_CANDIDATES) -> tuple[int, int, float]:
+    """Pick (min_positives, min_inliers) that maximise frame accuracy on ``records``.
+
+    Each record: ``n_positives``, ``n_inliers``, ``fit_ok`` (the line fitted without thresholds
+    is within tolerance of the truth) and ``has_wire``. Ties go to the median of the best
+    pairs (in candidate order), away from the edges of the plateau. Returns (a, b, accuracy).
+    """
+    recs = list(records)
+    if not recs:
+        return 4, 4, float("nan")
+    npos = np.array([r["n_positives"] for r in recs])
+    nin = np.array([r["n_inliers"] for r in recs])
+    ok = np.array([bool(r["fit_ok"]) for r in recs])
+    has = np.array([bool(r["has_wire"]) for r in recs])
+    cand = np.asarray(candidates)
+    a = cand[:, None, None]
+    b = cand[None, :, None]
+    found = (npos[None, None, :] >= a) & (nin[None, None, :] >= b)
+    correct = np.where(has[None, None, :], found & ok[None, None, :], ~found)
+    acc = correct.mean(axis=2)
+    best = np.argwhere(acc == acc.max())
+    ia, ib = best[len(best) // 2]
+    return int(cand[ia]), int(cand[ib]), float(acc.max())
+
+
+def train(
+    samples: Iterable,
+    *,
+    beta: float = 0.2,
+    filter: str = "adaptive",  # noqa: A002 - the paper's / CLI's name
+    m: int = 12,
+    P: int = 16,
+    R: float = 2.0,
+    C: float | None = None,
+    gamma: float | None = None,
+    grid_search: bool = False,
+    scaler: str = "none",
+    ransac_threshold_px: float | None = None,
+    ransac_iterations: int | None = None,
+    rng=None,
+) -> Detector:
+    """Fit an AHSL detector; see the module docstring for ``samples``.
+
+    Defaults (C, γ) = the paper's (2.0, 45.2); ``grid_search`` tunes them by cross-validation.
+    ``ransac_threshold_px`` defaults to the stride s = round(0.75 m).
+    """
+    rng = np.random.default_rng(rng)
+
+    base = Params(filter=filter, beta=float(beta), m=m, P=P, R=float(R))
+    X_parts, y_parts, prepared = [], [], []
+    n_images = 0
+    for k, sample in enumerate(samples):
+        if not isinstance(sample, tuple | list) or len(sample) not in (3, 4):
+            raise DetectorError(
+                f"sample {k} must be (image, boxes, labels) or (image, boxes, labels, truth)"
+            )
+        image, boxes, labels = sample[:3]
+        truth = sample[3] if len(sample) == 4 else None
+        gray = as_gray_uint8(image, name=f"sample {k} image", min_side=m)
+        boxes = check_boxes(boxes, gray.shape, m)
+        labels = np.asarray(labels).reshape(-1)
+        if labels.shape[0] != boxes.shape[0]:
+            raise DetectorError(f"sample {k}: {len(boxes)} boxes but {labels.shape[0]} labels")
+        filt, _ = _homomorphic(gray, filter)
+        codes = _lbp_codes(filt, P, float(R))
+        n_images += 1
+        if len(boxes):
+            X_parts.append(patch_features(filt, codes, boxes, m, P, float(beta)))
+            y_parts.append(labels.astype(np.int64))
+        if truth is not None:
+            if not isinstance(truth, Mapping) or any(
+                key not in truth for key in ("has_wire", "theta_deg", "lambda_px")
+            ):
+                raise DetectorError(
+                    f"sample {k}: truth must be a mapping with has_wire, theta_deg, lambda_px"
+                )
+            prepared.append((gray, truth))
+    if not X_parts:
+        raise DetectorError("no training patches: pass samples with at least one box each")
+    X = np.concatenate(X_parts)
+    y = np.concatenate(y_parts)
+    decision, summary = fit_svm(
+        X, y, C=C, gamma=gamma, grid_search=grid_search, scaler=scaler, rng=rng
+    )
+    params = Params(
+        **{
+            **base.to_json(),
+            "C": summary["C"],
+            "gamma": summary["gamma"],
+            "scaler": scaler,
+            "ransac_threshold_px": float(
+                stride(m) if ransac_threshold_px is None else ransac_threshold_px
+            ),
+            "ransac_iterations": ransac_iterations,
+        }
+    )
+    summary["n_images"] = n_images
+    det = Detector(decision, params, summary)
+    if prepared:
+        a, b, acc = _select_thresholds(det, prepared)
+        det = det.with_params(min_positives=a, min_inliers=b)
+        det.training.update(
+            threshold_frames=len(prepared),
+            threshold_train_accuracy=acc,
+            min_positives=a,
+            min_inliers=b,
+        )
+    return det
+
+
+def _select_thresholds(det: Detector, prepared) -> tuple[int, int, float]:
+    loose = det.with_params(min_positives=2, min_inliers=2)
+    records = []
+    for gray, truth in prepared:
+        d = loose.detect(gray)
+        records.append(
+            {
+                "n_positives": d.n_positives,
+                "n_inliers": d.n_inliers,
+                "fit_ok": d.found and is_correct(True, d.theta_deg, d.lambda_px,
+                                                 {**truth, "has_wire": 1}),
+                "has_wire": bool(int(truth["has_wire"])),
+            }
+        )  # fmt: skip
+    return choose_thresholds(records)

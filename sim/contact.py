@@ -1,0 +1,66 @@
+"""Contact sheets: frames with their labels (and optionally detections) drawn on them."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .dataset import write_png
+
+__all__ = ["draw_line", "annotate", "contact_sheet"]
+
+
+def draw_line(img: np.ndarray, theta_deg: float, lambda_px: float, colour, thickness=1) -> None:
+    """Draw the image line (θ, λ) of CONVENTIONS §1 across ``img`` in place."""
+    h, w = img.shape[:2]
+    cu, cv = (w - 1) / 2, (h - 1) / 2
+    t = np.radians(theta_deg)
+    du, dv = -np.sin(t), np.cos(t)  # θ = atan2(-du, dv)
+    u0 = cu - lambda_px
+    s = 2.0 * (h + w)
+    p0 = (int(round(u0 - s * du)), int(round(cv - s * dv)))
+    p1 = (int(round(u0 + s * du)), int(round(cv + s * dv)))
+    cv2.line(img, p0, p1, colour, thickness, cv2.LINE_AA)
+
+
+def annotate(image: np.ndarray, row: dict, detection: dict | None = None,
+             mask: np.ndarray | None = None) -> np.ndarray:
+    """A copy of ``image`` with the wire's outline, the true line (green), the detected line
+    (magenta) and a caption."""
+    img = np.ascontiguousarray(image.copy())
+    if mask is not None:
+        contours, _ = cv2.findContours((mask > 127).astype(np.uint8), cv2.RETR_EXTERNAL,
+                                       cv2.CHAIN_APPROX_SIMPLE)
+        cv2.drawContours(img, contours, -1, (255, 220, 0), 1)
+    if int(row["has_wire"]):
+        draw_line(img, float(row["theta_deg"]), float(row["lambda_px"]), (0, 255, 0))
+        th, la = float(row["theta_deg"]), float(row["lambda_px"])
+        text = f"{row.get('set', '')} th={th:.1f} la={la:.0f}"
+    else:
+        text = f"{row.get('set', '')} no wire"
+    if detection is not None and detection.get("found"):
+        draw_line(img, detection["theta_deg"], detection["lambda_px"], (255, 0, 255))
+    text += f" {row.get('light_bucket', '')}"
+    cv2.putText(img, text, (4, img.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3,
+                cv2.LINE_AA)
+    cv2.putText(img, text, (4, img.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                (255, 255, 255), 1, cv2.LINE_AA)
+    return img
+
+
+def contact_sheet(tiles: Sequence[np.ndarray], path: str | Path, columns: int = 4) -> Path:
+    """Tile equally sized RGB images into one PNG at ``path``."""
+    if not tiles:
+        raise ValueError("no frames to put on a contact sheet")
+    h, w = tiles[0].shape[:2]
+    rows = -(-len(tiles) // columns)
+    sheet = np.full((rows * (h + 2), columns * (w + 2), 3), 255, np.uint8)
+    for k, t in enumerate(tiles):
+        r, c = divmod(k, columns)
+        sheet[r * (h + 2):r * (h + 2) + h, c * (w + 2):c * (w + 2) + w] = t
+    path = Path(path)
+    write_png(path, sheet)
+    return path

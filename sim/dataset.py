@@ -1,0 +1,233 @@
+"""Labelled data sets on disk (CONVENTIONS §3): writing, resuming, reading, training patches.
+
+Layout::
+
+    DIR/manifest.json      generator version, set, seed, count, image size, intrinsics, config,
+                           "complete": true only once every frame and labels.csv are written
+    DIR/labels.csv         one row per frame, header first (written last, atomically)
+    DIR/images/000000.png  8-bit RGB as the camera saw it
+    DIR/masks/000000.png   8-bit, 255 on visible wire pixels
+    DIR/.parts/000000.json a finished frame's label row, while the set is being generated
+
+Every file is written to a temporary name and renamed into place, and a frame counts as done only
+when its part file exists (it is written after its image and mask), so an interrupted run resumes
+without losing or duplicating a frame.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+__all__ = [
+    "GENERATOR_VERSION",
+    "LEADING_COLUMNS",
+    "DatasetError",
+    "Dataset",
+    "open_dataset",
+    "atomic_write_bytes",
+    "write_png",
+    "training_patches",
+    "patch_labels",
+]
+
+GENERATOR_VERSION = "wiregrasp-sim/1"
+LEADING_COLUMNS = (
+    "index", "image", "mask", "set", "has_wire", "theta_deg", "lambda_px", "wire_width_px",
+    "depth_m",
+)
+
+
+class DatasetError(ValueError):
+    """A data set is missing, incomplete, corrupt or not the one asked for."""
+
+
+def atomic_write_bytes(path: Path, payload: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(payload)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_png(path: Path, image: np.ndarray) -> None:
+    arr = image[..., ::-1] if image.ndim == 3 else image
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(arr), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    if not ok:
+        raise DatasetError(f"could not encode {path.name} as PNG")
+    atomic_write_bytes(path, buf.tobytes())
+
+
+def write_labels_csv(path: Path, rows: list[dict]) -> None:
+    columns = list(LEADING_COLUMNS)
+    for r in rows:
+        columns += [k for k in r if k not in columns]
+    from io import StringIO
+
+    buf = StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow(r)
+    atomic_write_bytes(path, buf.getvalue().encode())
+
+
+@dataclass
+class Dataset:
+    """A complete data set, read back: rows of labels and lazy images and masks."""
+
+    root: Path
+    manifest: dict
+    rows: list[dict]
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    @property
+    def set(self) -> str:
+        return str(self.manifest.get("set"))
+
+    def _read(self, rel: str, colour: bool) -> np.ndarray:
+        path = self.root / rel
+        flag = cv2.IMREAD_COLOR if colour else cv2.IMREAD_GRAYSCALE
+        img = cv2.imread(str(path), flag) if path.is_file() else None
+        if img is None:
+            raise DatasetError(f"{path} is missing or not a readable PNG; regenerate the set")
+        return img[..., ::-1].copy() if colour else img
+
+    def image(self, i: int) -> np.ndarray:
+        """Frame i as (H, W, 3) uint8 RGB."""
+        return self._read(self.rows[i]["image"], colour=True)
+
+    def mask(self, i: int) -> np.ndarray:
+        """The visible-wire mask of frame i, (H, W) uint8 in {0, 255}."""
+        return self._read(self.rows[i]["mask"], colour=False)
+
+    def frames(self) -> Iterator[tuple[np.ndarray, dict]]:
+        for i in range(len(self)):
+            yield self.image(i), self.rows[i]
+
+
+_FLOAT_COLUMNS = ("theta_deg", "lambda_px", "wire_width_px", "depth_m")
+
+
+def open_dataset(path: str | Path) -> Dataset:
+    """Read a complete data set; anything else raises :class:`DatasetError` saying what to do."""
+    root = Path(path)
+    mpath = root / "manifest.json"
+    if not root.is_dir():
+        raise DatasetError(f"data set {root} does not exist; create it with 'wiregrasp generate'")
+    try:
+        manifest = json.loads(mpath.read_text())
+    except FileNotFoundError:
+        raise DatasetError(f"{root} has no manifest.json; it is not a wiregrasp data set") from None
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise DatasetError(f"{mpath} is corrupt; regenerate the set") from None
+    if not isinstance(manifest, dict) or "count" not in manifest:
+        raise DatasetError(f"{mpath} is not a wiregrasp manifest; regenerate the set")
+    if not manifest.get("complete"):
+        raise DatasetError(
+            f"data set {root} is incomplete; run the same 'wiregrasp generate' command to finish it"
+        )
+    try:
+        with open(root / "labels.csv", newline="") as fh:
+            reader = csv.DictReader(fh)
+            header = reader.fieldnames or []
+            rows = list(reader)
+    except FileNotFoundError:
+        raise DatasetError(f"{root} has no labels.csv; regenerate the set") from None
+    if tuple(header[: len(LEADING_COLUMNS)]) != LEADING_COLUMNS:
+        raise DatasetError(f"{root}/labels.csv does not start with {','.join(LEADING_COLUMNS)}")
+    if len(rows) != int(manifest["count"]):
+        raise DatasetError(
+            f"{root}/labels.csv has {len(rows)} rows but the manifest says {manifest['count']}"
+        )
+    try:
+        for r in rows:
+            r["index"] = int(r["index"])
+            r["has_wire"] = int(r["has_wire"])
+            for k in _FLOAT_COLUMNS:
+                r[k] = float(r[k])
+    except (TypeError, ValueError) as exc:
+        raise DatasetError(f"{root}/labels.csv has a malformed row ({exc})") from None
+    return Dataset(root, manifest, rows)
+
+
+def patch_labels(mask: np.ndarray, boxes: np.ndarray, m: int,
+                 pos_fraction: float = 0.5) -> np.ndarray:
+    """Label of each m x m patch at top-left ``boxes`` (K, 2) (row, col) from a wire mask.
+
+    +1: at least ``pos_fraction`` of the patch is wire and its centre pixel is wire;
+    -1: no wire pixel within the patch grown by m/4 on each side; 0: ambiguous (left out).
+    """
+    wire = (mask > 127).astype(np.int32)
+    ii = np.pad(wire.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
+    h, w = wire.shape
+
+    def box_sum(r0, c0, r1, c1):
+        r0, c0 = np.clip(r0, 0, h), np.clip(c0, 0, w)
+        r1, c1 = np.clip(r1, 0, h), np.clip(c1, 0, w)
+        return ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]
+
+    r, c = boxes[:, 0], boxes[:, 1]
+    inside = box_sum(r, c, r + m, c + m)
+    g = m // 4
+    near = box_sum(r - g, c - g, r + m + g, c + m + g)
+    centre = wire[np.clip(r + m // 2, 0, h - 1), np.clip(c + m // 2, 0, w - 1)]
+    out = np.zeros(len(boxes), dtype=np.int8)
+    out[(inside >= pos_fraction * m * m) & (centre > 0)] = 1
+    out[near == 0] = -1
+    return out
+
+
+def training_patches(
+    ds: Dataset,
+    m: int,
+    rng: np.random.Generator,
+    per_image: int = 60,
+    indices: list[int] | None = None,
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, dict]]:
+    """Labelled training patches of a data set, image by image.
+
+    Yields ``(image, boxes (K, 2) top-left (row, col), labels (K,) in {+1, -1}, label_row)``.
+    Positives lie inside the wire mask, negatives in the background (see :func:`patch_labels`);
+    up to ``per_image / 2`` of each are drawn at random positions (not only on the detector's
+    grid), and about a quarter of the negatives lie just beside the wire (hard negatives).
+    """
+    half = per_image // 2
+    for i in indices if indices is not None else range(len(ds)):
+        img, mask = ds.image(i), ds.mask(i)
+        h, w = mask.shape
+        cand = np.stack([rng.integers(0, h - m + 1, 6 * per_image),
+                         rng.integers(0, w - m + 1, 6 * per_image)], axis=1)
+        ys, xs = np.nonzero(mask > 127)
+        if len(ys):
+            pick = rng.integers(0, len(ys), 4 * per_image)
+            jitter = rng.integers(-m // 2, m // 2 + 1, size=(4 * per_image, 2))
+            near = np.stack([ys[pick], xs[pick]], axis=1) - m // 2 + jitter
+            # Hard negatives: the same points pushed sideways off the wire.
+            off = rng.choice([-1, 1], size=(2 * per_image, 2)) * rng.integers(
+                m, 3 * m, size=(2 * per_image, 2))
+            hard = np.stack([ys[pick[: 2 * per_image]], xs[pick[: 2 * per_image]]], axis=1) + off
+            cand = np.concatenate([near, hard, cand])
+        cand[:, 0] = np.clip(cand[:, 0], 0, h - m)
+        cand[:, 1] = np.clip(cand[:, 1], 0, w - m)
+        lab = patch_labels(mask, cand, m)
+        pos = cand[lab == 1][:half]
+        neg_idx = rng.permutation(np.flatnonzero(lab == -1))
+        neg = cand[neg_idx[: per_image - len(pos)]]
+        boxes = np.concatenate([pos, neg]).astype(np.int32)
+        labels = np.concatenate([np.ones(len(pos), np.int8), -np.ones(len(neg), np.int8)])
+        yield img, boxes, labels, ds.rows[i]

@@ -1,0 +1,212 @@
+"""``wiregrasp generate``: render a labelled data set, in parallel, resumable.
+
+Frame i's randomness comes from (seed, set, i) alone (:func:`sim.config.frame_rng`), so the set is
+the same whatever the number of workers and however often the run was interrupted and resumed.
+Each worker process builds its own scene and renderer after it starts ("spawn" start method: an
+OpenGL context never crosses a fork).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .config import GenerationOptions, frame_rng
+from .dataset import (
+    GENERATOR_VERSION,
+    DatasetError,
+    atomic_write_bytes,
+    write_labels_csv,
+    write_png,
+)
+
+__all__ = ["generate", "GenerateSummary", "manifest_for"]
+
+_maker = None  # the worker's FrameMaker
+
+
+@dataclass
+class GenerateSummary:
+    out: Path
+    set: str
+    count: int
+    rendered: int
+    skipped: int
+    wall_s: float
+    fps: float
+    seconds_per_frame: dict
+
+    def line(self) -> str:
+        parts = ", ".join(f"{k} {v * 1000:.1f} ms" for k, v in self.seconds_per_frame.items())
+        return (
+            f"set {self.set}: {self.count} frames in {self.out} ({self.rendered} rendered, "
+            f"{self.skipped} already there) in {self.wall_s:.1f} s, {self.fps:.1f} frames/s; "
+            f"per frame: {parts}"
+        )
+
+
+def manifest_for(set_name: str, seed: int, count: int, opts: GenerationOptions) -> dict:
+    from .labels import Intrinsics
+    from .scene import DEFAULT_WIRE_VARIANTS, camera_fovy_deg
+
+    manifest = {
+        "generator_version": GENERATOR_VERSION,
+        "set": set_name,
+        "seed": int(seed),
+        "count": int(count),
+        "image_size": {"width": opts.width, "height": opts.height},
+        "camera_intrinsics": Intrinsics(opts.width, opts.height, camera_fovy_deg()).as_dict(),
+        "config": {
+            **opts.as_dict(),
+            "wire_variants": [
+                {"diameter_m": g.diameter_m, "n_strands": g.n_strands, "lay_ratio": g.lay_ratio,
+                 "handedness": g.handedness, "strand_diameter_mm": 2000 * g.strand_radius_m,
+                 "lay_angle_deg": g.lay_angle_deg}
+                for g in DEFAULT_WIRE_VARIANTS
+            ],
+        },
+    }
+    return json.loads(json.dumps(manifest))  # the form it takes on disk (tuples become lists)
+
+
+_IDENTITY_KEYS = (
+    "generator_version", "set", "seed", "count", "image_size", "camera_intrinsics", "config",
+)
+
+
+def _init_worker(opts: GenerationOptions) -> None:
+    global _maker
+    from .frames import FrameMaker
+
+    _maker = FrameMaker(opts)
+
+
+def _render_one(args: tuple[str, int, int, str]) -> tuple[int, dict, dict]:
+    set_name, seed, index, out = args
+    root = Path(out)
+    cfg = _maker.sample(frame_rng(seed, set_name, index), set_name)
+    t0 = time.perf_counter()
+    frame = _maker.make(cfg)
+    t1 = time.perf_counter()
+    name = f"{index:06d}.png"
+    write_png(root / "images" / name, frame.image)
+    write_png(root / "masks" / name, frame.mask)
+    cfg_row = cfg.row()
+    cfg_row.pop("set")
+    row = {
+        "index": index,
+        "image": f"images/{name}",
+        "mask": f"masks/{name}",
+        "set": set_name,
+        **frame.labels,
+        **cfg_row,
+    }
+    atomic_write_bytes(root / ".parts" / f"{index:06d}.json", json.dumps(row).encode())
+    t2 = time.perf_counter()
+    timings = dict(frame.timings)
+    timings["make_s"] = t1 - t0
+    timings["files_s"] = t2 - t1
+    return index, row, timings
+
+
+def _check_target(out: Path, manifest: dict) -> dict | None:
+    """The existing manifest if ``out`` holds the same set (to resume), None if it is new."""
+    if not out.exists():
+        return None
+    if not out.is_dir():
+        raise DatasetError(f"{out} exists and is not a directory; choose another --out")
+    mpath = out / "manifest.json"
+    if not mpath.exists():
+        if any(out.iterdir()):
+            raise DatasetError(f"{out} is not empty and holds no data set; choose another --out")
+        return None
+    try:
+        old = json.loads(mpath.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise DatasetError(f"{mpath} is corrupt; delete {out} or choose another --out") from None
+    if not isinstance(old, dict):
+        raise DatasetError(f"{mpath} is not a wiregrasp manifest; choose another --out")
+    diff = [k for k in _IDENTITY_KEYS if old.get(k) != manifest.get(k)]
+    if diff:
+        raise DatasetError(
+            f"{out} holds a different data set ({', '.join(diff)} differ); "
+            "refusing to write over it: choose another --out"
+        )
+    return old
+
+
+def generate(
+    set_name: str,
+    count: int,
+    seed: int,
+    out: str | Path,
+    workers: int = 1,
+    opts: GenerationOptions | None = None,
+    progress: bool = True,
+) -> GenerateSummary:
+    """Render (or finish) data set ``out``; returns what was done and how fast."""
+    opts = opts or GenerationOptions()
+    out = Path(out)
+    manifest = manifest_for(set_name, seed, count, opts)
+    old = _check_target(out, manifest)
+    t_start = time.perf_counter()
+    if old is not None and old.get("complete"):
+        return GenerateSummary(out, set_name, count, 0, count, 0.0, 0.0, {})
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(out / "manifest.json",
+                       json.dumps({**manifest, "complete": False}, indent=2).encode())
+    parts = out / ".parts"
+    parts.mkdir(exist_ok=True)
+    done: dict[int, dict] = {}
+    for p in parts.glob("*.json"):
+        try:
+            row = json.loads(p.read_text())
+            done[int(row["index"])] = row
+        except (ValueError, KeyError, UnicodeDecodeError):
+            p.unlink()  # a damaged part is re-rendered
+    todo = [i for i in range(count) if i not in done]
+    skipped = count - len(todo)
+    totals: dict[str, float] = {}
+    bar = tqdm(total=count, initial=skipped, desc=f"generate {set_name}", unit="frame",
+               disable=not progress, dynamic_ncols=True)
+    tasks = [(set_name, int(seed), i, str(out)) for i in todo]
+    t_render = time.perf_counter()
+    try:
+        if workers <= 1:
+            _init_worker(opts)
+            results = map(_render_one, tasks)
+            pool = None
+        else:
+            pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker,
+                                                initargs=(opts,))
+            results = pool.imap_unordered(_render_one, tasks, chunksize=4)
+        for index, row, timings in results:
+            done[index] = row
+            for k, v in timings.items():
+                totals[k] = totals.get(k, 0.0) + v
+            bar.update(1)
+        if pool is not None:
+            pool.close()
+            pool.join()
+    except BaseException:
+        if workers > 1 and "pool" in locals() and pool is not None:
+            pool.terminate()
+        raise
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t_render
+    rows = [done[i] for i in range(count)]
+    write_labels_csv(out / "labels.csv", rows)
+    atomic_write_bytes(out / "manifest.json",
+                       json.dumps({**manifest, "complete": True}, indent=2).encode())
+    shutil.rmtree(parts, ignore_errors=True)
+    n = len(todo)
+    per_frame = {k: v / n for k, v in totals.items()} if n else {}
+    return GenerateSummary(out, set_name, count, n, skipped, time.perf_counter() - t_start,
+                           n / wall if wall > 0 and n else 0.0, per_frame)

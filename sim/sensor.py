@@ -1,0 +1,121 @@
+"""What the camera adds: the sky behind the scene, glare, and the sensor model.
+
+Pixels that no geom covers are filled with a procedural sky (gradient, sun disc and halo, clouds)
+evaluated along each pixel's ray, so backlight and a sun in the frame are real.  The sensor model
+then works in linear light: exposure error, vignetting, veiling glare when the sun is near the
+view, shot noise (variance proportional to the signal) and read noise, a slight optical blur,
+and the output gamma.  Every random draw comes from the generator passed in.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+from .config import FrameConfig
+
+__all__ = ["pixel_rays", "sky_image", "apply_sensor"]
+
+
+def pixel_rays(K: np.ndarray, R_world_cam_cv: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Unit ray directions in the world for every pixel centre, (H, W, 3)."""
+    u, v = np.meshgrid(np.arange(width, dtype=float), np.arange(height, dtype=float))
+    x = (u - K[0, 2]) / K[0, 0]
+    y = (v - K[1, 2]) / K[1, 1]
+    d = np.stack([x, y, np.ones_like(x)], axis=-1) @ R_world_cam_cv.T
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def _cloud_field(rays: np.ndarray, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    acc = np.zeros(rays.shape[:2])
+    for octave in range(4):
+        freq = 3.0 * 2.0**octave
+        for _ in range(3):
+            w = rng.normal(size=3)
+            w /= np.linalg.norm(w)
+            acc += np.sin(freq * rays @ w + rng.uniform(0, 2 * np.pi)) / 2.0**octave
+    return acc / 3.0
+
+
+def sky_image(rays: np.ndarray, cfg: FrameConfig, to_sun: np.ndarray, sun_rgb: np.ndarray):
+    """Sky radiance in display units [0, ~1.5] along ``rays`` (H, W, 3)."""
+    elev = np.clip(rays[..., 2], -1, 1)
+    cloud = cfg.cloud_cover
+    zenith = np.array([0.25, 0.45, 0.85]) * (1 - cloud) + np.array([0.62, 0.64, 0.66]) * cloud
+    horizon = np.array([0.75, 0.82, 0.92]) * (1 - cloud) + np.array([0.78, 0.78, 0.8]) * cloud
+    t = np.sqrt(np.clip(elev, 0, 1))[..., None]
+    sky = horizon * (1 - t) + zenith * t
+    # Below the horizon (beyond the ground plane): hazy distance.
+    below = elev < 0
+    sky[below] = horizon * 0.7
+    clouds = _cloud_field(rays, cfg.cloud_seed)
+    cover = np.clip((clouds - (0.6 - 1.4 * cloud)) * 2.0, 0, 1)[..., None]
+    cloud_col = np.array([0.85, 0.85, 0.87]) * (0.6 + 0.4 * (1 - cloud))
+    sky = sky * (1 - cover) + cloud_col * cover
+    cosang = np.clip(rays @ to_sun, -1, 1)
+    ang = np.degrees(np.arccos(cosang))
+    clear = 1 - 0.85 * cloud
+    halo = (1.6 * np.exp(-ang / 6.0) + 0.35 * np.exp(-ang / 25.0)) * clear * cfg.sun_intensity
+    disc = (ang < 0.8) * 4.0 * clear
+    sky = sky * cfg.sky_brightness + (halo + disc)[..., None] * sun_rgb
+    return sky
+
+
+def apply_sensor(
+    scene_rgb: np.ndarray,
+    background: np.ndarray,
+    sky: np.ndarray | None,
+    cfg: FrameConfig,
+    sun_uv: tuple[float, float] | None,
+    sun_angle_deg: float,
+) -> np.ndarray:
+    """Composite the sky and apply the sensor model; returns the camera's uint8 RGB image.
+
+    scene_rgb: MuJoCo's render (uint8); background: (H, W) bool, pixels no geom covers;
+    sun_uv: the sun's pixel position (may lie outside the image) or None when behind the camera.
+    """
+    rng = np.random.default_rng(cfg.noise_seed)
+    lin = _TO_LINEAR[scene_rgb]
+    if sky is not None:
+        lin[background] = np.power(np.clip(sky[background], 0, None), 2.2)
+    h, w = lin.shape[:2]
+    gain = np.float32(2.0**cfg.exposure_ev)
+    yy, xx = _grid(h, w)
+    if cfg.vignetting > 0:
+        r2 = ((xx - (w - 1) / 2) ** 2 + (yy - (h - 1) / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
+        lin *= (gain * (1 - cfg.vignetting * r2))[..., None]
+    else:
+        lin *= gain
+    # Veiling glare: scattered sunlight in the lens when the sun is in or near the view.
+    clear = 1 - 0.85 * cfg.cloud_cover
+    if sun_angle_deg < 60 and clear > 0.2:
+        veil = 0.25 * clear * cfg.sun_intensity * np.exp(-sun_angle_deg / 20.0)
+        glare = np.full((h, w), veil, dtype=np.float32)
+        if sun_uv is not None:
+            dist = np.hypot(xx - sun_uv[0], yy - sun_uv[1])
+            glare += (0.8 * clear * np.exp(-dist / 40.0)).astype(np.float32)
+        lin += glare[..., None] * np.array([1.0, 0.97, 0.9], dtype=np.float32)
+    # Photon (shot) noise, variance shot_noise x signal, and read noise of read_noise / 255,
+    # in linear units of full scale.
+    sigma = np.sqrt(np.clip(lin, 0, None) * cfg.shot_noise + (cfg.read_noise / 255.0) ** 2)
+    lin = lin + sigma * rng.standard_normal(lin.shape, dtype=np.float32)
+    if cfg.blur_sigma_px > 0.05:
+        lin = cv2.GaussianBlur(lin, (0, 0), cfg.blur_sigma_px)
+    # Output gamma through a lookup table on 4096 levels.
+    idx = (np.clip(lin, 0, 1) * 4095 + 0.5).astype(np.int32)
+    lut = (np.power(np.arange(4096) / 4095.0, cfg.gamma / 2.2) * 255 + 0.5).astype(np.uint8)
+    return lut[idx]
+
+
+_TO_LINEAR = np.power(np.arange(256, dtype=np.float32) / 255.0, 2.2).astype(np.float32)
+
+
+@functools.lru_cache(maxsize=4)
+def _grid(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    yy.flags.writeable = False
+    xx.flags.writeable = False
+    return yy, xx

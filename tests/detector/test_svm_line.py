@@ -1,0 +1,75 @@
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sklearn.svm import SVC
+
+import detector
+from detector.line import line_endpoints
+
+
+def test_fast_decision_equals_sklearn():
+    rng = np.random.default_rng(0)
+    X = rng.random((300, 21))
+    y = np.where(X[:, 0] + 0.3 * rng.standard_normal(300) > 0.5, 1, -1)
+    for scaler in ("none", "standard"):
+        dec, summary = detector.fit_svm(X, y, C=2.0, gamma=5.0, scaler=scaler, rng=0)
+        Z = dec.scale(X)
+        svc = SVC(kernel="rbf", C=2.0, gamma=5.0).fit(Z, y)
+        Xt = rng.random((500, 21))
+        np.testing.assert_allclose(
+            dec.decision(Xt), svc.decision_function(dec.scale(Xt)), rtol=0, atol=1e-9
+        )
+        assert summary["n_support"] == len(svc.support_)
+
+
+def test_grid_search_runs():
+    rng = np.random.default_rng(1)
+    X = rng.random((90, 5))
+    y = np.where(X[:, 1] > 0.5, 1, -1)
+    _, summary = detector.fit_svm(X, y, grid_search=True, rng=0)
+    assert "cv_accuracy" in summary and summary["C"] > 0
+
+
+theta = st.floats(-80, 80)
+lam = st.floats(-150, 150)
+
+
+@given(theta, lam)
+def test_theta_lambda_round_trip(t, la):
+    p, d = detector.line_from_theta_lambda(t, la, (240, 320))
+    t2, la2 = detector.theta_lambda_from_line(p, d, (240, 320))
+    assert math.isclose(t2, t, abs_tol=1e-9) and math.isclose(la2, la, abs_tol=1e-7)
+    # a point further along the line, direction flipped: the same θ, λ
+    t3, la3 = detector.theta_lambda_from_line(p + 37.0 * d, -d, (240, 320))
+    assert math.isclose(t3, t, abs_tol=1e-9) and math.isclose(la3, la, abs_tol=1e-7)
+
+
+def test_theta_sign_convention():
+    # "/" : top end to the right, going down u decreases -> θ > 0
+    t, la = detector.theta_lambda_from_line((100.0, 119.5), (-1.0, 1.0), (240, 320))
+    assert t == 45.0 and la == 59.5  # cu = 159.5, crossing at u* = 100 -> left of centre
+    assert detector.theta_lambda_from_line((0, 0), (1.0, 0.0), (240, 320)) is None
+    ends = line_endpoints(np.array([159.5, 119.5]), np.array([0.0, 1.0]), (240, 320))
+    np.testing.assert_allclose(ends, [[159.5, 0], [159.5, 239]])
+
+
+@settings(max_examples=40, deadline=None)
+@given(theta, st.floats(-60, 60), st.integers(0, 2**31 - 1))
+def test_ransac_recovers_line(t, la, seed):
+    rng = np.random.default_rng(seed)
+    p, d = detector.line_from_theta_lambda(t, la, (240, 320))
+    s = rng.uniform(-120, 120, 30)
+    pts = p + s[:, None] * d + rng.normal(0, 1.0, (30, 1)) * np.array([-d[1], d[0]])
+    out = rng.uniform([0, 0], [320, 240], (12, 2))
+    fit = detector.fit_line(np.vstack([pts, out]), iterations=15, rng=rng)
+    assert fit
+    t2, la2 = detector.theta_lambda_from_line(fit.point, fit.direction, (240, 320))
+    assert abs(t2 - t) <= 3.0 and abs(la2 - la) <= 5.0
+
+
+def test_ransac_iterations_and_degenerate():
+    assert detector.ransac_iterations() == 11  # eq. 17 with η0 = 0.95, ε = 0.5
+    assert not detector.fit_line(np.zeros((1, 2)))
+    assert not detector.fit_line(np.ones((5, 2)), rng=0)
