@@ -1,0 +1,164 @@
+"""Data sets on disk: determinism, workers, resume, refusal, bad input, training patches."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import sim.generate as gen
+from sim.dataset import DatasetError, open_dataset, patch_labels, training_patches
+from sim.generate import generate
+
+N = 6
+
+
+def _files(root):
+    return {p.relative_to(root).as_posix(): p.read_bytes()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "A"
+    generate("A", N, 3, out, workers=1, progress=False)
+    return out
+
+
+def test_layout_and_columns(reference):
+    ds = open_dataset(reference)
+    assert len(ds) == N and ds.set == "A"
+    header = (reference / "labels.csv").read_text().splitlines()[0].split(",")
+    assert header[:9] == ["index", "image", "mask", "set", "has_wire", "theta_deg", "lambda_px",
+                          "wire_width_px", "depth_m"]
+    # Every randomised parameter of a frame is in its row.
+    for col in ("sun_elevation_deg", "cloud_cover", "view_psi_deg", "exposure_ev", "obstacle"):
+        assert col in header
+    m = json.loads((reference / "manifest.json").read_text())
+    assert m["complete"] is True and m["camera_intrinsics"]["fx"] > 200
+    img, mask = ds.image(0), ds.mask(0)
+    assert img.shape == (240, 320, 3) and img.dtype == np.uint8
+    assert set(np.unique(mask)) <= {0, 255}
+    assert not (reference / ".parts").exists()
+
+
+def test_same_seed_same_set_other_seed_other_set(reference, tmp_path):
+    generate("A", N, 3, tmp_path / "again", progress=False)
+    assert _files(tmp_path / "again") == _files(reference)
+    generate("A", N, 4, tmp_path / "other", progress=False)
+    a = (reference / "labels.csv").read_text()
+    assert (tmp_path / "other" / "labels.csv").read_text() != a
+
+
+def test_two_workers_equal_one(reference, tmp_path):
+    generate("A", N, 3, tmp_path / "w2", workers=2, progress=False)
+    assert _files(tmp_path / "w2") == _files(reference)
+
+
+def test_interrupted_run_resumes_to_the_same_set(reference, tmp_path, monkeypatch):
+    real = gen._render_one
+
+    def dying(args):
+        if args[2] == 3:
+            raise KeyboardInterrupt
+        return real(args)
+
+    monkeypatch.setattr(gen, "_render_one", dying)
+    with pytest.raises(KeyboardInterrupt):
+        generate("A", N, 3, tmp_path / "cut", progress=False)
+    # Nothing looks complete.
+    assert json.loads((tmp_path / "cut" / "manifest.json").read_text())["complete"] is False
+    assert not (tmp_path / "cut" / "labels.csv").exists()
+    with pytest.raises(DatasetError, match="incomplete"):
+        open_dataset(tmp_path / "cut")
+    monkeypatch.setattr(gen, "_render_one", real)
+    s = generate("A", N, 3, tmp_path / "cut", progress=False)
+    assert s.skipped == 3 and s.rendered == N - 3
+    assert _files(tmp_path / "cut") == _files(reference)
+
+
+def test_refuses_to_write_over_another_set(reference):
+    with pytest.raises(DatasetError, match="different data set"):
+        generate("B", N, 3, reference, progress=False)
+    again = generate("A", N, 3, reference, progress=False)
+    assert again.rendered == 0
+
+
+def test_refuses_a_foreign_directory(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(DatasetError, match="not empty"):
+        generate("A", N, 3, tmp_path, progress=False)
+
+
+def test_corrupt_data_sets_are_reported(reference, tmp_path):
+    import shutil
+
+    bad = tmp_path / "bad"
+    shutil.copytree(reference, bad)
+    (bad / "manifest.json").write_text("{not json")
+    with pytest.raises(DatasetError, match="corrupt"):
+        open_dataset(bad)
+    shutil.rmtree(bad)
+    shutil.copytree(reference, bad)
+    lines = (bad / "labels.csv").read_text().splitlines()
+    (bad / "labels.csv").write_text("\n".join(lines[:-1]) + "\n")
+    with pytest.raises(DatasetError, match="rows"):
+        open_dataset(bad)
+    with pytest.raises(DatasetError, match="does not exist"):
+        open_dataset(tmp_path / "nowhere")
+    shutil.rmtree(bad)
+    shutil.copytree(reference, bad)
+    (bad / "images" / "000002.png").write_bytes(b"garbage")
+    ds = open_dataset(bad)
+    with pytest.raises(DatasetError, match="000002.png"):
+        ds.image(2)
+
+
+def test_training_patches_follow_the_mask(reference):
+    ds = open_dataset(reference)
+    rng = np.random.default_rng(0)
+    got = list(training_patches(ds, 12, rng, per_image=40))
+    assert len(got) == N
+    for img, boxes, labels, row in got:
+        mask = ds.mask(int(row["index"]))
+        assert np.array_equal(patch_labels(mask, boxes, 12), labels)
+        if row["has_wire"]:
+            assert (labels == 1).sum() >= 5
+        else:
+            assert (labels == 1).sum() == 0
+        assert (labels == -1).sum() >= 10
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "controller.cli", *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["generate", "--set", "C", "--count", "3", "--seed", "1", "--out", "x"], "--set"),
+        (["generate", "--set", "A", "--count", "0", "--seed", "1", "--out", "x"], "--count"),
+        (["generate", "--set", "A", "--count", "two", "--seed", "1", "--out", "x"], "--count"),
+        (["generate", "--set", "A", "--count", "3", "--seed", "-1", "--out", "x"], "--seed"),
+        (["generate", "--set", "A", "--count", "3", "--seed", "1"], "--out"),
+        (["generate", "--set", "A", "--count", "3", "--seed", "1", "--out", "x",
+          "--workers", "0"], "--workers"),
+        (["evaluate", "--data", "no/such/dir"], "does not exist"),
+        (["nonsense"], "invalid choice"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(args, needle, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "controller.cli", *args], capture_output=True,
+                       text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_cli_refusal_is_one_line(reference):
+    r = _cli("generate", "--set", "B", "--count", str(N), "--seed", "3", "--out", str(reference))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "different data set" in r.stderr

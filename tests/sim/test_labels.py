@@ -1,0 +1,75 @@
+"""Ground-truth geometry: θ/λ of CONVENTIONS §1 from a camera pose and the wire's axis."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sim.labels import Intrinsics, theta_lambda_from_image_line, wire_line_label
+
+INTR = Intrinsics(320, 240, 60.0)
+
+
+def _project(K, p):
+    x = K @ p
+    return x[:2] / x[2]
+
+
+def test_intrinsics_match_conventions():
+    assert INTR.cu == 159.5 and INTR.cv == 119.5
+    assert np.isclose(INTR.f, 120 / np.tan(np.radians(30)))
+
+
+@given(
+    theta=st.floats(-80, 80),
+    lam=st.floats(-150, 150),
+)
+def test_theta_lambda_of_a_pixel_line_round_trips(theta, lam):
+    # The line through (cu - λ, cv) with direction (du, dv) = (-sin θ, cos θ).
+    t = np.radians(theta)
+    p = np.array([INTR.cu - lam, INTR.cv, 1.0])
+    q = p + np.array([-np.sin(t), np.cos(t), 0.0]) * 50
+    line = np.cross(p, q)
+    th, la = theta_lambda_from_image_line(line, INTR.cu, INTR.cv)
+    assert np.isclose(th, theta, atol=1e-7) and np.isclose(la, lam, atol=1e-6)
+
+
+def test_sign_conventions_by_example():
+    # A line leaning right at the top ("/") has θ > 0; a wire left of centre has λ > 0.
+    T = np.eye(4)
+    a = np.array([-0.02, -0.1, 0.3])  # the upper end (y < 0), left of centre (x < 0)
+    b = np.array([-0.04, 0.1, 0.3])
+    lab = wire_line_label(T, a, b - a, 0.008, INTR)
+    # Top end (y = -0.1) at x = -0.02 is right of the bottom end (x = -0.04): "/".
+    assert lab.theta_deg > 0
+    assert lab.lambda_px > 0  # crosses the centre row left of centre
+    assert np.isclose(lab.depth_m, np.linalg.norm(np.cross(a, (b - a) / np.linalg.norm(b - a))))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    x=st.floats(-0.05, 0.05),
+    z=st.floats(0.1, 0.4),
+    yaw=st.floats(-1.0, 1.0),
+    pitch=st.floats(-0.4, 0.4),
+)
+def test_label_agrees_with_projected_points(x, z, yaw, pitch):
+    T = np.eye(4)
+    p0 = np.array([x, 0.0, z])
+    d = np.array([np.sin(yaw) * np.cos(pitch), np.cos(yaw) * np.cos(pitch), np.sin(pitch)])
+    lab = wire_line_label(T, p0, d, 0.008, INTR)
+    # Two projected points of the axis give the same line.
+    u0, v0 = _project(INTR.K, p0 - 0.05 * d)
+    u1, v1 = _project(INTR.K, p0 + 0.05 * d)
+    du, dv = u1 - u0, v1 - v0
+    if dv < 0:
+        du, dv = -du, -dv
+    assert np.isclose(lab.theta_deg, np.degrees(np.arctan2(-du, dv)), atol=1e-6)
+    u_star = u0 + (INTR.cv - v0) * du / dv
+    assert np.isclose(lab.lambda_px, INTR.cu - u_star, atol=1e-4)
+
+
+def test_width_of_a_frontal_wire():
+    # A 16 mm wire 0.2 m in front, parallel to the image plane: f * d / Z pixels wide.
+    lab = wire_line_label(np.eye(4), np.array([0, 0, 0.2]), np.array([0, 1.0, 0]), 0.008, INTR)
+    assert np.isclose(lab.width_px, INTR.f * 0.016 / 0.2, rtol=2e-3)
+    assert abs(lab.theta_deg) < 1e-9 and abs(lab.lambda_px) < 1e-9
