@@ -120,7 +120,7 @@ def test_training_patches_follow_the_mask(reference):
     rng = np.random.default_rng(0)
     got = list(training_patches(ds, 12, rng, per_image=40))
     assert len(got) == N
-    for img, boxes, labels, row in got:
+    for _img, boxes, labels, row in got:
         mask = ds.mask(int(row["index"]))
         assert np.array_equal(patch_labels(mask, boxes, 12), labels)
         if row["has_wire"]:
