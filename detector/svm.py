@@ -28,8 +28,9 @@ __all__ = ["RBFDecision", "fit_svm", "PAPER_C", "PAPER_GAMMA", "SCALERS", "GRID_
 PAPER_C = 2.0
 PAPER_GAMMA = 45.2
 SCALERS = ("none", "standard")
-GRID_C = (0.5, 2.0, 8.0, 32.0)
-GRID_GAMMA = (2.0, 8.0, 45.2, 128.0)
+GRID_C = (0.5, 2.0, 8.0, 32.0, 128.0)
+GRID_GAMMA = (0.5, 2.0, 8.0, 45.2, 128.0)
+GRID_MAX_SAMPLES = 5000  # the grid search runs on a stratified subsample of this size
 
 
 @dataclass(frozen=True)
@@ -113,7 +114,8 @@ def fit_svm(
     """Fit an RBF SVC; returns (decision arrays, summary dict with C, γ and CV scores).
 
     ``y`` in {+1, −1}. With ``grid_search`` the grid ``GRID_C × GRID_GAMMA`` (plus any C/γ given)
-    is searched with stratified ``cv``-fold cross-validation, shuffled with ``rng``.
+    is searched with stratified ``cv``-fold cross-validation, shuffled with ``rng``, on a
+    stratified subsample of at most ``GRID_MAX_SAMPLES`` patches; the final fit uses them all.
     """
     from sklearn.model_selection import GridSearchCV, StratifiedKFold
     from sklearn.svm import SVC
@@ -150,7 +152,14 @@ def fit_svm(
             cv=StratifiedKFold(n_splits=cv, shuffle=True, random_state=seed),
             n_jobs=1,
         )
-        search.fit(Z, y)
+        if len(y) > GRID_MAX_SAMPLES:
+            from sklearn.model_selection import train_test_split
+
+            Zg, _, yg, _ = train_test_split(Z, y, train_size=GRID_MAX_SAMPLES, stratify=y,
+                                            random_state=seed)
+        else:
+            Zg, yg = Z, y
+        search.fit(Zg, yg)
         C = float(search.best_params_["C"])
         gamma = float(search.best_params_["gamma"])
         summary["cv_accuracy"] = float(search.best_score_)

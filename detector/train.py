@@ -116,17 +116,27 @@ def train(
     scaler: str = "none",
     ransac_threshold_px: float | None = None,
     ransac_iterations: int | None = None,
+    per_image: int | None = None,
+    mining_rounds: int = 0,
+    mine_per_image: int = 10,
     rng=None,
 ) -> Detector:
     """Fit an AHSL detector; see the module docstring for ``samples``.
 
     Defaults (C, γ) = the paper's (2.0, 45.2); ``grid_search`` tunes them by cross-validation.
     ``ransac_threshold_px`` defaults to the stride s = round(0.75 m).
+
+    ``per_image``: when given, each sample's boxes are a labelled *pool* (labels +1, −1, or 0
+    for "leave out"); the first fit uses at most ``per_image`` of them per image (up to a
+    third positives, drawn with ``rng``).  ``mining_rounds`` then adds, per round and image, up
+    to ``mine_per_image`` pool negatives that the current SVM scores highest (hard negatives,
+    the bootstrapping of Dalal and Triggs) and refits with the same (C, γ).  Without
+    ``per_image`` every box is used as given and nothing is mined.
     """
     rng = np.random.default_rng(rng)
-
+    mining_rounds = check_int("mining_rounds", mining_rounds, 0)
     base = Params(filter=filter, beta=float(beta), m=m, P=P, R=float(R))
-    X_parts, y_parts, prepared = [], [], []
+    pools, prepared = [], []
     n_images = 0
     for k, sample in enumerate(samples):
         if not isinstance(sample, tuple | list) or len(sample) not in (3, 4):
@@ -137,15 +147,16 @@ def train(
         truth = sample[3] if len(sample) == 4 else None
         gray = as_gray_uint8(image, name=f"sample {k} image", min_side=m)
         boxes = check_boxes(boxes, gray.shape, m)
-        labels = np.asarray(labels).reshape(-1)
+        labels = np.asarray(labels).reshape(-1).astype(np.int64)
         if labels.shape[0] != boxes.shape[0]:
             raise DetectorError(f"sample {k}: {len(boxes)} boxes but {labels.shape[0]} labels")
+        keep = labels != 0
+        boxes, labels = boxes[keep], labels[keep]
         filt, _ = _homomorphic(gray, filter)
         codes = _lbp_codes(filt, P, float(R))
         n_images += 1
         if len(boxes):
-            X_parts.append(patch_features(filt, codes, boxes, m, P, float(beta)))
-            y_parts.append(labels.astype(np.int64))
+            pools.append((patch_features(filt, codes, boxes, m, P, float(beta)), labels))
         if truth is not None:
             if not isinstance(truth, Mapping) or any(
                 key not in truth for key in ("has_wire", "theta_deg", "lambda_px")
@@ -154,13 +165,43 @@ def train(
                     f"sample {k}: truth must be a mapping with has_wire, theta_deg, lambda_px"
                 )
             prepared.append((gray, truth))
-    if not X_parts:
+    if not pools:
         raise DetectorError("no training patches: pass samples with at least one box each")
-    X = np.concatenate(X_parts)
-    y = np.concatenate(y_parts)
+    if per_image is None:
+        chosen = [np.ones(len(y), dtype=bool) for _, y in pools]
+    else:
+        per_image = check_int("per_image", per_image, 2)
+        chosen = [_initial_subset(y, per_image, rng) for _, y in pools]
+
+    def stack():
+        X = np.concatenate([f[c] for (f, _), c in zip(pools, chosen, strict=True)])
+        y = np.concatenate([lab[c] for (_, lab), c in zip(pools, chosen, strict=True)])
+        return X, y
+
+    X, y = stack()
     decision, summary = fit_svm(
         X, y, C=C, gamma=gamma, grid_search=grid_search, scaler=scaler, rng=rng
     )
+    mined = 0
+    for _ in range(mining_rounds if per_image is not None else 0):
+        added = 0
+        for (feats, lab), c in zip(pools, chosen, strict=True):
+            free = np.flatnonzero((lab == -1) & ~c)
+            if not free.size:
+                continue
+            score = decision.decision(feats[free])
+            hard = free[np.argsort(-score)[:mine_per_image]]
+            hard = hard[decision.decision(feats[hard]) > -1.0]  # inside or near the margin
+            c[hard] = True
+            added += hard.size
+        if not added:
+            break
+        mined += added
+        X, y = stack()
+        decision, refit = fit_svm(X, y, C=summary["C"], gamma=summary["gamma"], scaler=scaler,
+                                  rng=rng)
+        summary.update({k: v for k, v in refit.items() if k not in ("cv_accuracy", "grid")})
+    summary["hard_negatives"] = mined
     params = Params(
         **{
             **base.to_json(),
@@ -185,6 +226,18 @@ def train(
             min_inliers=b,
         )
     return det
+
+
+def _initial_subset(labels: np.ndarray, per_image: int, rng: np.random.Generator) -> np.ndarray:
+    """At most ``per_image`` pool entries: up to a third positives, the rest negatives."""
+    pos = np.flatnonzero(labels == 1)
+    neg = np.flatnonzero(labels == -1)
+    n_pos = min(pos.size, per_image // 3)
+    n_neg = min(neg.size, per_image - n_pos)
+    out = np.zeros(labels.size, dtype=bool)
+    out[rng.choice(pos, n_pos, replace=False)] = True
+    out[rng.choice(neg, n_neg, replace=False)] = True
+    return out
 
 
 def _select_thresholds(det: Detector, prepared) -> tuple[int, int, float]:

@@ -198,10 +198,11 @@ def training_patches(
     rng: np.random.Generator,
     per_image: int = 60,
     indices: list[int] | None = None,
-) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, dict]]:
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]]:
     """Labelled training patches of a data set, image by image.
 
-    Yields ``(image, boxes (K, 2) top-left (row, col), labels (K,) in {+1, -1}, label_row)``.
+    Yields ``(image, mask, boxes (K, 2) top-left (row, col), labels (K,) in {+1, -1},
+    label_row)``.
     Positives lie inside the wire mask, negatives in the background (see :func:`patch_labels`);
     up to ``per_image / 2`` of each are drawn at random positions (not only on the detector's
     grid), and about a quarter of the negatives lie just beside the wire (hard negatives).
@@ -230,4 +231,4 @@ def training_patches(
         neg = cand[neg_idx[: per_image - len(pos)]]
         boxes = np.concatenate([pos, neg]).astype(np.int32)
         labels = np.concatenate([np.ones(len(pos), np.int8), -np.ones(len(neg), np.int8)])
-        yield img, boxes, labels, ds.rows[i]
+        yield img, mask, boxes, labels, ds.rows[i]

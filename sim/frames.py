@@ -88,7 +88,7 @@ def camera_pose_for(cfg: FrameConfig, intr, radius_m: float) -> np.ndarray:
     return T
 
 
-def wire_texture(cfg: FrameConfig, width: int, height: int) -> np.ndarray:
+def wire_texture(cfg: FrameConfig, width: int, height: int, n_strands: int) -> np.ndarray:
     """The wire's colour texture for this frame (height, width, 3) uint8.
 
     Set A: a dark base with weathering streaks, dark stains, rust and pale oxide; set B: bright
@@ -116,6 +116,12 @@ def wire_texture(cfg: FrameConfig, width: int, height: int) -> np.ndarray:
         rust = np.clip((blobs((5, 40)) - (1 - 0.35 * cfg.rust_amount)) * 4, 0, 1)[..., None]
         base = base * (1 - rust) + rust * np.array([0.36, 0.19, 0.08]) * (0.7 + 0.6 * g)
     base *= 1 + 0.08 * (rng.random((height, width, 1), dtype=np.float32) - 0.5)
+    # Baked occlusion: the crevices where neighbouring strands touch (a quarter and three
+    # quarters around each strand, see sim.wire.strand_mesh) receive little light.
+    n = max(1, n_strands)
+    psi = 2 * np.pi * ((np.arange(height) + 0.5) / height * n % 1.0)
+    ao = 0.3 + 0.7 * np.sqrt(np.clip(np.cos(psi), 0, 1))
+    base *= (ao / ao.mean())[:, None, None].astype(np.float32)  # same mean brightness
     return (np.clip(base, 0, 1) * 255).astype(np.uint8)
 
 
@@ -157,7 +163,7 @@ class FrameMaker:
         sc, m, d = self.scene, self.scene.model, self.scene.data
         sc.apply_world(cfg)
         h, w = self._tex_shape
-        tex = wire_texture(cfg, w, h)
+        tex = wire_texture(cfg, w, h, sc.options.wire_variants[cfg.wire_variant].n_strands)
         m.tex_data[self._tex_adr:self._tex_adr + tex.size] = tex.ravel()
         self.renderer.upload_texture(sc.wire_tex_id)
         T_cv = camera_pose_for(cfg, sc.intrinsics, sc.wire_radius_m)

@@ -39,7 +39,7 @@ WIRE_MESH_LENGTH_M = 1.0
 HIDDEN_GROUP = 5  # geoms of parked bodies go here; the renderer shows groups 0-2
 PARK = np.array([0.0, 0.0, -500.0])
 RING = 6  # vertices around each strand
-WIRE_TEX_W, WIRE_TEX_H = 512, 64
+WIRE_TEX_W, WIRE_TEX_H = 512, 144  # u along the wire, v around the strands
 ARM_PREFIX = "arm/"
 CAMERA_NAME = ARM_PREFIX + "hand_eye"
 
@@ -195,13 +195,6 @@ class WireScene:
         self._wire_variant_bodies = []
         for k, g in enumerate(self.options.wire_variants):
             v, n, uv, f = strand_mesh(g, WIRE_MESH_LENGTH_M, samples_per_lay=24, ring=RING)
-            # The texture spans the whole mesh along the wire and all strands around it.
-            uv = uv.copy()
-            uv[:, 0] = (v[:, 0] + WIRE_MESH_LENGTH_M / 2) / WIRE_MESH_LENGTH_M
-            ring = RING
-            per_strand = len(v) // g.n_strands
-            strand_idx = np.arange(len(v)) // per_strand
-            uv[:, 1] = (strand_idx + (np.arange(len(v)) % ring) / ring) / g.n_strands
             mesh = spec.add_mesh(name=f"wire_strands_{k}")
             mesh.uservert = v.ravel().tolist()
             mesh.usernormal = n.ravel().tolist()

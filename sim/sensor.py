@@ -59,7 +59,7 @@ def sky_image(rays: np.ndarray, cfg: FrameConfig, to_sun: np.ndarray, sun_rgb: n
     ang = np.degrees(np.arccos(cosang))
     clear = 1 - 0.85 * cloud
     halo = (1.6 * np.exp(-ang / 6.0) + 0.35 * np.exp(-ang / 25.0)) * clear * cfg.sun_intensity
-    disc = (ang < 0.8) * 4.0 * clear
+    disc = (ang < 0.8) * 4.0 * clear**3
     sky = sky * cfg.sky_brightness + (halo + disc)[..., None] * sun_rgb
     return sky
 

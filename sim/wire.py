@@ -70,7 +70,10 @@ def strand_mesh(
     """All outer strands of a wire segment of ``length_m`` as one mesh.
 
     Returns ``(vertices (V,3), normals (V,3), texcoords (V,2), faces (F,3) int32)``.  The texture
-    coordinate u runs along the wire (one unit per lay length), v around each strand.
+    coordinate u runs along the segment from 0 to 1; v runs around the strands: strand j covers
+    [j / n, (j + 1) / n), starting at its outer crest and passing its contact lines with the
+    neighbouring strands at a quarter and three quarters of its span.  Each ring repeats its
+    first vertex at 2 pi so that the texture has no seam.
     """
     r_s = geom.strand_radius_m
     r_h = geom.helix_radius_m
@@ -78,7 +81,8 @@ def strand_mesh(
     n_t = max(2, int(np.ceil(length_m / lay * samples_per_lay)) + 1)
     x = np.linspace(-length_m / 2, length_m / 2, n_t)
     k = geom.handedness * 2 * np.pi / lay
-    psi = np.linspace(0.0, 2 * np.pi, ring, endpoint=False)
+    psi = np.linspace(0.0, 2 * np.pi, ring + 1)
+    nr = ring + 1
 
     verts, norms, uvs, faces = [], [], [], []
     offset = 0
@@ -97,17 +101,18 @@ def strand_mesh(
         v = c[:, None, :] + r_s * n
         verts.append(v.reshape(-1, 3))
         norms.append(n.reshape(-1, 3))
-        uu = np.repeat((x - x[0])[:, None] / lay, ring, axis=1)
-        vv = np.repeat(psi[None, :] / (2 * np.pi), n_t, axis=0)
+        uu = np.repeat((x - x[0])[:, None] / length_m, nr, axis=1)
+        vv = np.repeat((j + psi[None, :] / (2 * np.pi)) / geom.n_strands, n_t, axis=0)
         uvs.append(np.stack([uu, vv], axis=2).reshape(-1, 2))
-        i0 = np.arange(n_t - 1)[:, None] * ring
+        i0 = np.arange(n_t - 1)[:, None] * nr
         a = i0 + np.arange(ring)[None, :]
-        b = i0 + (np.arange(ring)[None, :] + 1) % ring
-        quad_a, quad_b, quad_c, quad_d = a, b, a + ring, b + ring
-        tri1 = np.stack([quad_a, quad_c, quad_b], axis=2)
-        tri2 = np.stack([quad_b, quad_c, quad_d], axis=2)
+        b = a + 1
+        quad_a, quad_b, quad_c, quad_d = a, b, a + nr, b + nr
+        # Counter-clockwise seen from outside: (c - a) x (b - a) points along the normal.
+        tri1 = np.stack([quad_a, quad_b, quad_c], axis=2)
+        tri2 = np.stack([quad_b, quad_d, quad_c], axis=2)
         faces.append(np.concatenate([tri1.reshape(-1, 3), tri2.reshape(-1, 3)]) + offset)
-        offset += n_t * ring
+        offset += n_t * nr
     return (
         np.concatenate(verts),
         np.concatenate(norms),
@@ -123,5 +128,5 @@ def core_mesh(radius_m: float, length_m: float, ring: int = 12) -> tuple[np.ndar
     v = np.array([[xx, radius_m * np.cos(p), radius_m * np.sin(p)] for xx in xs for p in psi])
     a = np.arange(ring)
     b = (a + 1) % ring
-    faces = np.concatenate([np.stack([a, a + ring, b], 1), np.stack([b, a + ring, b + ring], 1)])
+    faces = np.concatenate([np.stack([a, b, a + ring], 1), np.stack([b, b + ring, a + ring], 1)])
     return v, faces.astype(np.int32)

@@ -120,8 +120,8 @@ def test_training_patches_follow_the_mask(reference):
     rng = np.random.default_rng(0)
     got = list(training_patches(ds, 12, rng, per_image=40))
     assert len(got) == N
-    for _img, boxes, labels, row in got:
-        mask = ds.mask(int(row["index"]))
+    for _img, mask, boxes, labels, row in got:
+        assert np.array_equal(mask, ds.mask(int(row["index"])))
         assert np.array_equal(patch_labels(mask, boxes, 12), labels)
         if row["has_wire"]:
             assert (labels == 1).sum() >= 5

@@ -73,3 +73,16 @@ def test_width_of_a_frontal_wire():
     lab = wire_line_label(np.eye(4), np.array([0, 0, 0.2]), np.array([0, 1.0, 0]), 0.008, INTR)
     assert np.isclose(lab.width_px, INTR.f * 0.016 / 0.2, rtol=2e-3)
     assert abs(lab.theta_deg) < 1e-9 and abs(lab.lambda_px) < 1e-9
+
+
+def test_wire_mesh_faces_point_outwards():
+    from sim.wire import WireGeometry, core_mesh, strand_mesh
+
+    v, n, _, f = strand_mesh(WireGeometry(), 0.1)
+    face_n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    assert np.all(np.einsum("ij,ij->i", face_n, n[f[:, 0]]) > 0)
+    cv, cf = core_mesh(0.006, 0.1)
+    face_n = np.cross(cv[cf[:, 1]] - cv[cf[:, 0]], cv[cf[:, 2]] - cv[cf[:, 0]])
+    centre = cv[cf].mean(axis=1)
+    radial = centre * np.array([0, 1, 1])
+    assert np.all(np.einsum("ij,ij->i", face_n, radial) > 0)
