@@ -115,12 +115,15 @@ def cmd_train(args: argparse.Namespace) -> int:
     from sim.dataset import patch_labels
 
     sets = [open_dataset(d) for d in args.data]
-    total = sum(len(s) for s in sets)
+    limit = args.frames_per_set
+    total = sum(min(len(s), limit or len(s)) for s in sets)
     m = args.patch_size
     with tqdm(total=total, desc="patches", unit="frame", disable=args.quiet) as bar:
         for ds in sets:
-            for img, mask, boxes, labels, row in training_patches(ds, m, rng,
-                                                                  per_image=args.per_image):
+            indices = list(range(min(len(ds), limit or len(ds))))
+            for img, mask, boxes, labels, row in training_patches(
+                ds, m, rng, per_image=args.per_image, indices=indices
+            ):
                 # The pool: random patches plus the detector's own grid, labelled by the mask
                 # (0 = ambiguous, left out); train() draws from it and mines hard negatives.
                 grid = detector.grid_boxes(*mask.shape, m)
@@ -132,7 +135,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     det = detector.train(
         samples, beta=args.beta, filter=args.filter, m=m, P=args.lbp_points,
         R=args.lbp_radius, C=args.C, gamma=args.gamma, grid_search=args.grid_search,
-        per_image=args.per_image, mining_rounds=args.mining_rounds,
+        scaler=args.scaler, per_image=args.per_image, mining_rounds=args.mining_rounds,
         mine_per_image=args.mine_per_image, rng=rng,
     )
     det.training["data"] = [str(Path(d).name) for d in args.data]
@@ -256,12 +259,17 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--C", type=float, default=None, help="SVM C (default: the model's)")
     t.add_argument("--gamma", type=float, default=None, help="RBF gamma (default: the model's)")
     t.add_argument("--grid-search", action="store_true", help="GridSearchCV over (C, gamma)")
+    t.add_argument("--scaler", choices=["balanced", "standard", "none"], default="balanced",
+                   help="feature scaling stored in the model (default balanced: each column to "
+                        "unit spread, times its group's weight beta or 1 - beta)")
     t.add_argument("--per-image", type=_positive_int, default=24,
                    help="training patches drawn per frame for the first fit (default 24)")
     t.add_argument("--mining-rounds", type=int, choices=range(0, 6), default=2, metavar="K",
                    help="rounds of hard-negative mining on the training frames (default 2)")
     t.add_argument("--mine-per-image", type=_positive_int, default=6,
                    help="hard negatives added per frame and round (default 6)")
+    t.add_argument("--frames-per-set", type=_positive_int, default=None, metavar="N",
+                   help="use only the first N frames of each data set")
     t.add_argument("--seed", type=_seed, default=0, help="seed of patch sampling and training")
     common(t)
     t.set_defaults(func=cmd_train)

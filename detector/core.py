@@ -54,6 +54,7 @@ class Params:
     min_positives: int = 4
     min_inliers: int = 4
     max_abs_theta_deg: float = 89.0
+    class_weight_pos: float = 1.0  # the SVM's C for wire patches is C x this (class balance)
 
     def __post_init__(self):
         check_choice("filter", self.filter, _filter.MODES)
@@ -201,7 +202,7 @@ class Detector:
 
     def to_sklearn(self):
         """An sklearn ``SVC`` equivalent to this model's decision (takes scaled features)."""
-        return self.decision.to_sklearn(self.params.C)
+        return self.decision.to_sklearn(self.params.C, self.params.class_weight_pos)
 
 
 def load(path=None) -> Detector:

@@ -30,7 +30,7 @@ FORMAT_VERSION = 1
 ARRAY_KEYS = ("support_vectors", "dual_coef", "intercept", "scale_mean", "scale_std")
 PARAM_KEYS = (
     "filter", "beta", "m", "P", "R", "C", "gamma", "scaler", "ransac_threshold_px",
-    "ransac_iterations", "min_positives", "min_inliers", "max_abs_theta_deg",
+    "ransac_iterations", "min_positives", "min_inliers", "max_abs_theta_deg", "class_weight_pos",
 )  # fmt: skip
 
 

@@ -8,9 +8,12 @@ Training uses ``sklearn.svm.SVC(kernel='rbf')``; with ``grid_search=True`` a
 over all patches at once in float64, with ||x − sv||² = ||x||² + ||sv||² − 2 x·svᵀ (one matmul,
 clipped at 0), equal to ``SVC.decision_function`` to ~1e-12.
 
-Feature scaling: ``scaler='none'`` (default) keeps the fused vector V as it is, so that β keeps
-its meaning (a per-column standardisation would undo the β weighting); ``'standard'``
-standardises each column with the training mean and standard deviation, stored in the model.
+Feature scaling: ``scaler='none'`` keeps the fused vector V as it is; ``'standard'``
+standardises each column with the training mean and standard deviation (which undoes the β
+weighting); ``'balanced'`` standardises each column and then multiplies it by its group's
+weight (β for R, U, E; 1 − β for the LBP bins), so that β weighs groups of comparable spread —
+the raw R, U and E are two orders of magnitude smaller than the normalised histogram bins and
+would otherwise count for nothing whatever β is. Mean and scale are stored in the model.
 The paper's (C, γ) = (2.0, 45.2) at β = 0.2 are the defaults; its γ belongs to its (unknown)
 feature scaling, so ``grid_search`` is the honest way to tune γ on new data.
 """
@@ -27,9 +30,9 @@ __all__ = ["RBFDecision", "fit_svm", "PAPER_C", "PAPER_GAMMA", "SCALERS", "GRID_
 
 PAPER_C = 2.0
 PAPER_GAMMA = 45.2
-SCALERS = ("none", "standard")
+SCALERS = ("none", "standard", "balanced")
 GRID_C = (0.5, 2.0, 8.0, 32.0, 128.0)
-GRID_GAMMA = (0.5, 2.0, 8.0, 45.2, 128.0)
+GRID_GAMMA = (0.02, 0.1, 0.5, 2.0, 8.0, 45.2)
 GRID_MAX_SAMPLES = 5000  # the grid search runs on a stratified subsample of this size
 
 
@@ -83,7 +86,7 @@ class RBFDecision:
         """(K,) labels in {+1, −1}: +1 where the decision is > 0."""
         return np.where(self.decision(X) > 0, 1, -1)
 
-    def to_sklearn(self, C: float):
+    def to_sklearn(self, C: float, class_weight_pos: float = 1.0):
         """An ``SVC`` (penalty ``C``, the model's) refitted on the support vectors alone.
 
         An SVM trained on its own support vectors has the same optimum, so this gives an
@@ -93,7 +96,8 @@ class RBFDecision:
         from sklearn.svm import SVC
 
         y = np.where(self.dual_coef > 0, 1, -1)
-        svc = SVC(kernel="rbf", C=float(C), gamma=self.gamma, tol=1e-6)
+        svc = SVC(kernel="rbf", C=float(C), gamma=self.gamma, tol=1e-6,
+                  class_weight={1: float(class_weight_pos), -1: 1.0})
         if np.unique(y).size < 2:
             raise DetectorError("the model's support vectors hold one class only")
         svc.fit(self.support_vectors, y)
@@ -110,6 +114,8 @@ def fit_svm(
     scaler: str = "none",
     rng=None,
     cv: int = 3,
+    column_weights: np.ndarray | None = None,
+    balance_classes: bool = False,
 ) -> tuple[RBFDecision, dict]:
     """Fit an RBF SVC; returns (decision arrays, summary dict with C, γ and CV scores).
 
@@ -133,21 +139,33 @@ def fit_svm(
             f"{int(y[0]) if y.size else 'no'} labels"
         )
     rng = np.random.default_rng(rng)
-    if scaler == "standard":
+    if scaler in ("standard", "balanced"):
         mean = X.mean(axis=0)
         std = X.std(axis=0)
         std[std == 0] = 1.0
+        if scaler == "balanced":
+            if column_weights is None or len(column_weights) != X.shape[1]:
+                raise DetectorError("the balanced scaler needs one weight per feature column")
+            w = np.asarray(column_weights, dtype=np.float64)
+            # Each column to unit spread, then times its group's weight (β or 1 - β): the
+            # fusion weights keep their meaning whatever the raw scales of R, U, E and H.
+            std = np.where(w > 0, std / np.where(w > 0, w, 1.0), 1e300)
     else:
         mean = np.zeros(X.shape[1])
         std = np.ones(X.shape[1])
     Z = (X - mean) / std
     summary: dict = {"n_train": int(len(y)), "n_pos": int((y == 1).sum()), "scaler": scaler}
+    # balance_classes: wire patches weigh n_neg / n_pos times a background patch, so that many
+    # (hard) negatives cannot buy a classifier that calls every patch background.
+    w_pos = float((y == -1).sum() / max(1, (y == 1).sum())) if balance_classes else 1.0
+    weights = {1: w_pos, -1: 1.0}
+    summary["class_weight_pos"] = w_pos
     if grid_search:
         grid_c = sorted(set(GRID_C) | ({float(C)} if C is not None else set()))
         grid_g = sorted(set(GRID_GAMMA) | ({float(gamma)} if gamma is not None else set()))
         seed = int(rng.integers(2**31 - 1))
         search = GridSearchCV(
-            SVC(kernel="rbf"),
+            SVC(kernel="rbf", class_weight=weights),
             {"C": grid_c, "gamma": grid_g},
             cv=StratifiedKFold(n_splits=cv, shuffle=True, random_state=seed),
             n_jobs=1,
@@ -166,7 +184,7 @@ def fit_svm(
         summary["grid"] = {"C": grid_c, "gamma": grid_g}
     C = PAPER_C if C is None else float(C)
     gamma = PAPER_GAMMA if gamma is None else float(gamma)
-    svc = SVC(kernel="rbf", C=C, gamma=gamma)
+    svc = SVC(kernel="rbf", C=C, gamma=gamma, class_weight=weights)
     svc.fit(Z, y)
     if list(svc.classes_) != [-1, 1]:
         raise DetectorError("internal: unexpected SVC classes")  # pragma: no cover

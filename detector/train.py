@@ -119,6 +119,7 @@ def train(
     per_image: int | None = None,
     mining_rounds: int = 0,
     mine_per_image: int = 10,
+    balance_classes: bool = True,
     rng=None,
 ) -> Detector:
     """Fit an AHSL detector; see the module docstring for ``samples``.
@@ -179,8 +180,10 @@ def train(
         return X, y
 
     X, y = stack()
+    weights = np.array([beta] * 3 + [1.0 - beta] * (P + 2))
     decision, summary = fit_svm(
-        X, y, C=C, gamma=gamma, grid_search=grid_search, scaler=scaler, rng=rng
+        X, y, C=C, gamma=gamma, grid_search=grid_search, scaler=scaler, rng=rng,
+        column_weights=weights, balance_classes=balance_classes,
     )
     mined = 0
     for _ in range(mining_rounds if per_image is not None else 0):
@@ -199,7 +202,8 @@ def train(
         mined += added
         X, y = stack()
         decision, refit = fit_svm(X, y, C=summary["C"], gamma=summary["gamma"], scaler=scaler,
-                                  rng=rng)
+                                  rng=rng, column_weights=weights,
+                                  balance_classes=balance_classes)
         summary.update({k: v for k, v in refit.items() if k not in ("cv_accuracy", "grid")})
     summary["hard_negatives"] = mined
     params = Params(
@@ -212,6 +216,7 @@ def train(
                 stride(m) if ransac_threshold_px is None else ransac_threshold_px
             ),
             "ransac_iterations": ransac_iterations,
+            "class_weight_pos": summary["class_weight_pos"],
         }
     )
     summary["n_images"] = n_images

@@ -120,7 +120,7 @@ def wire_texture(cfg: FrameConfig, width: int, height: int, n_strands: int) -> n
     # quarters around each strand, see sim.wire.strand_mesh) receive little light.
     n = max(1, n_strands)
     psi = 2 * np.pi * ((np.arange(height) + 0.5) / height * n % 1.0)
-    ao = 0.3 + 0.7 * np.sqrt(np.clip(np.cos(psi), 0, 1))
+    ao = 0.15 + 0.85 * np.sqrt(np.clip(np.cos(psi), 0, 1))
     base *= (ao / ao.mean())[:, None, None].astype(np.float32)  # same mean brightness
     return (np.clip(base, 0, 1) * 255).astype(np.uint8)
 
@@ -226,6 +226,7 @@ class FrameMaker:
         mask = np.isin(seg, sc.wire_geom_ids)
         visible = int(mask.sum())
         has_wire = bool(lab.in_front and visible >= MIN_VISIBLE_PX and abs(lab.theta_deg) < 90)
+        central, fan = sc.rangefinder_readings()
         labels = {
             "has_wire": int(has_wire),
             "theta_deg": round(lab.theta_deg, 4) if has_wire else 0.0,
@@ -235,6 +236,9 @@ class FrameMaker:
             "visible_wire_px": visible,
             "light_bucket": light_bucket(cfg, sun_angle),
             "sun_angle_to_view_deg": round(sun_angle, 3),
+            # The gripper's rangefinders (-1: no hit), for the non-vision baseline.
+            "range_m": round(central, 5),
+            "range_fan_m": ";".join(f"{r:.5f}" for r in fan),
         }
         t4 = time.perf_counter()
         return Frame(

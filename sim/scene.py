@@ -370,6 +370,13 @@ class WireScene:
         ]
         self.arm_qpos_adr = np.array([m.jnt_qposadr[j] for j in self.arm_joint_ids])
         self.home_qpos = self._home_qpos()
+        # Rangefinders: the central one along the approach axis, then the fan, by name.
+        rf = [i for i in range(m.nsensor)
+              if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_RANGEFINDER]
+        names = {i: m.sensor(i).name.removeprefix(ARM_PREFIX) for i in rf}
+        self.range_sensor = next((i for i in rf if names[i] == "range"), None)
+        self.fan_sensors = sorted((i for i in rf if names[i] != "range"), key=names.get)
+        self.fan_names = [names[i] for i in self.fan_sensors]
         self.intrinsics = Intrinsics(self.options.width, self.options.height,
                                      float(m.cam_fovy[self.camera_id]))
         self.wire_radius_m = self.options.wire_variants[0].diameter_m / 2
@@ -391,6 +398,13 @@ class WireScene:
         """(position, 3x3 world-from-camera rotation) of the hand-eye camera, MuJoCo convention."""
         c = self.camera_id
         return self.data.cam_xpos[c].copy(), self.data.cam_xmat[c].reshape(3, 3).copy()
+
+    def rangefinder_readings(self) -> tuple[float, np.ndarray]:
+        """(central range, fan ranges in ``fan_names`` order) in metres; -1 where no hit."""
+        m, d = self.model, self.data
+        val = lambda i: float(d.sensordata[m.sensor_adr[i]])  # noqa: E731
+        central = val(self.range_sensor) if self.range_sensor is not None else -1.0
+        return central, np.array([val(i) for i in self.fan_sensors])
 
     def wire_axis_world(self) -> tuple[np.ndarray, np.ndarray]:
         """A point on the wire's axis and its unit direction, in world coordinates."""
