@@ -5,7 +5,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint clean
+.PHONY: demo test lint model clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/ruff check sim detector controller tests
 	$(VENV)/bin/python -m pytest -q
+
+# Rebuilds the bundled detector model (assets/models/ahsl_default.npz) from generated sets.
+model: $(STAMP)
+	$(VENV)/bin/wiregrasp generate --set A --count 350 --seed 100 --out data/train_A --workers 2
+	$(VENV)/bin/wiregrasp generate --set B --count 350 --seed 100 --out data/train_B --workers 2
+	$(VENV)/bin/wiregrasp train --data data/train_A data/train_B --per-image 2 --grid-search \
+		--out assets/models/ahsl_default.npz
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check sim detector controller tests

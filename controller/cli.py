@@ -264,8 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "unit spread, times its group's weight beta or 1 - beta)")
     t.add_argument("--per-image", type=_positive_int, default=24,
                    help="training patches drawn per frame for the first fit (default 24)")
-    t.add_argument("--mining-rounds", type=int, choices=range(0, 6), default=2, metavar="K",
-                   help="rounds of hard-negative mining on the training frames (default 2)")
+    t.add_argument("--mining-rounds", type=int, choices=range(0, 6), default=0, metavar="K",
+                   help="rounds of hard-negative mining on the training frames (default 0)")
     t.add_argument("--mine-per-image", type=_positive_int, default=6,
                    help="hard negatives added per frame and round (default 6)")
     t.add_argument("--frames-per-set", type=_positive_int, default=None, metavar="N",

@@ -54,8 +54,8 @@ def global_features(img: np.ndarray, idx: np.ndarray) -> np.ndarray:
     R = 1.0 - 1.0 / (1.0 + var / float((L_LEVELS - 1) ** 2))
     keys = (np.arange(k, dtype=np.int64)[:, None] * L_LEVELS + vals).ravel()
     counts = np.bincount(keys, minlength=k * L_LEVELS).reshape(k, L_LEVELS)
-    tu, te = _count_tables(n)
-    U = tu[counts].sum(axis=1)
+    _, te = _count_tables(n)
+    U = np.einsum("ij,ij->i", counts, counts) / float(n * n)  # Σ p², exactly
     E = te[counts].sum(axis=1)
     return np.stack([R, U, E], axis=1)
 

@@ -46,6 +46,9 @@ FIXED_C = 0.9
 C_MAX = 1e6
 
 
+_LOG1P = np.log1p(np.arange(256, dtype=np.float64))
+
+
 def window_side(shape: tuple[int, int]) -> int:
     """D0 = side of the c window = cutoff distance: round(0.15 · min(H, W)), at least 1."""
     return max(1, int(round(0.15 * min(shape))))
@@ -101,7 +104,7 @@ def _homomorphic(img: np.ndarray, mode: str) -> tuple[np.ndarray, float]:
     if mode == "off":
         return _stretch(img.astype(np.float64), img), float("nan")
     shape = img.shape
-    z = np.log1p(img.astype(np.float64))
+    z = _LOG1P[img]  # ln(1 + I) of a uint8 image through a 256-entry table
     F = scipy.fft.rfft2(z, workers=1)
     c = _c_from_spectrum(F, shape) if mode == "adaptive" else FIXED_C
     d2n, *_ = _grid(shape)

@@ -4,8 +4,12 @@ RANSAC with a 2-point model over the centres (u, v) of the patches the SVM calls
 iteration draws two distinct points from the passed-in generator, the inliers are the points
 within ``threshold_px`` (perpendicular distance, pixels) of their line; the hypothesis with the
 most inliers wins (ties: smaller summed inlier distance). The iteration count is eq. 17,
-k = ceil(log(1 − η0) / log(1 − ε²)) with η0 = 0.95, ε = 0.5 (k = 11), unless given (the paper
-used k = 15). All hypotheses are scored at once (vectorised). The winner is refined by total
+k = ceil(log(1 − η0) / log(1 − ε²)) with η0 = 0.95. By default it is adaptive: the first batch
+uses the paper's ε = 0.5 (k = 11); when the best consensus found holds a smaller share ε̂ of the
+points, eq. 17 is evaluated again with ε̂ and more hypotheses are drawn, up to
+``MAX_ITERATIONS`` (the standard adaptive RANSAC; with many false positive patches ε = 0.5
+grossly overstates the inlier share). A fixed ``iterations`` (the paper used k = 15) disables
+this. Each batch of hypotheses is scored at once (vectorised). The winner is refined by total
 least squares (principal axis of the inliers), inliers recomputed against the refined line and
 the fit repeated once.
 
@@ -32,6 +36,7 @@ __all__ = [
 ]
 
 MAX_ABS_THETA_DEG = 89.0
+MAX_ITERATIONS = 400
 
 
 def ransac_iterations(eta0: float = 0.95, eps: float = 0.5, n: int = 2) -> int:
@@ -95,24 +100,40 @@ def fit_line(
     if k < max(2, min_points):
         return LineFit(False, inliers=np.zeros(k, dtype=bool))
     n_iter = ransac_iterations() if iterations is None else max(1, int(iterations))
-    i = rng.integers(0, k, size=n_iter)
-    j = rng.integers(0, k - 1, size=n_iter)
-    j = j + (j >= i)  # a distinct second point
-    d = pts[j] - pts[i]
-    norm = np.hypot(d[:, 0], d[:, 1])
-    good = norm > 0
-    if not np.any(good):
+    best_count, best_cost, best_pair = -1, np.inf, None
+    done = 0
+    for _ in range(8):  # bounded: batches until eq. 17 with the observed ε is satisfied
+        i = rng.integers(0, k, size=n_iter)
+        j = rng.integers(0, k - 1, size=n_iter)
+        j = j + (j >= i)  # a distinct second point
+        done += n_iter
+        d = pts[j] - pts[i]
+        norm = np.hypot(d[:, 0], d[:, 1])
+        good = norm > 0
+        if np.any(good):
+            i, j, d, norm = i[good], j[good], d[good], norm[good]
+            nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / norm[:, None]  # (T, 2) unit normals
+            offs = np.einsum("tk,tk->t", nrm, pts[i])
+            dist = np.abs(pts @ nrm.T - offs[None, :])  # (K, T)
+            inl = dist <= threshold_px
+            count = inl.sum(axis=0)
+            cost = np.where(inl, dist, 0.0).sum(axis=0)
+            b = np.lexsort((cost, -count))[0]
+            if (count[b], -cost[b]) > (best_count, -best_cost):
+                best_count, best_cost, best_pair = int(count[b]), float(cost[b]), (i[b], j[b])
+        if iterations is not None or best_pair is None:
+            break
+        eps = max(best_count / k, 1e-3)
+        need = min(MAX_ITERATIONS, ransac_iterations(eps=min(eps, 0.999)))
+        if need <= done:
+            break
+        n_iter = need - done
+    if best_pair is None:
         return LineFit(False, inliers=np.zeros(k, dtype=bool))
-    i, d, norm = i[good], d[good], norm[good]
-    nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / norm[:, None]  # (T, 2) unit normals
-    offs = np.einsum("tk,tk->t", nrm, pts[i])
-    dist = np.abs(pts @ nrm.T - offs[None, :])  # (K, T)
-    inl = dist <= threshold_px
-    count = inl.sum(axis=0)
-    cost = np.where(inl, dist, 0.0).sum(axis=0)
-    best = np.lexsort((cost, -count))[0]
-    mask = inl[:, best]
-    point, direction = pts[i[best]], d[best] / norm[best]
+    a, b = best_pair
+    dvec = pts[b] - pts[a]
+    point, direction = pts[a], dvec / np.hypot(*dvec)
+    mask = _dist(pts, point, direction) <= threshold_px
     for _ in range(2):
         if mask.sum() < 2:
             break

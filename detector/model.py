@@ -43,6 +43,9 @@ def save_model_file(path, arrays: dict, metadata: dict) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)  # a model file is for sharing, not mkstemp's 0600
         with os.fdopen(fd, "wb") as fh:
             np.savez(fh, **payload)
         os.replace(tmp, path)

@@ -237,7 +237,7 @@ def _initial_subset(labels: np.ndarray, per_image: int, rng: np.random.Generator
     """At most ``per_image`` pool entries: up to a third positives, the rest negatives."""
     pos = np.flatnonzero(labels == 1)
     neg = np.flatnonzero(labels == -1)
-    n_pos = min(pos.size, per_image // 3)
+    n_pos = min(pos.size, max(1, round(per_image / 3)))
     n_neg = min(neg.size, per_image - n_pos)
     out = np.zeros(labels.size, dtype=bool)
     out[rng.choice(pos, n_pos, replace=False)] = True

@@ -160,8 +160,8 @@ def sample_frame(
         surface = dict(
             wire_gray=u(0.10, 0.34),
             wire_tint=u(0.0, 1.0),
-            wire_specular=u(0.02, 0.2),
-            wire_shininess=u(0.02, 0.25),
+            wire_specular=u(0.05, 0.3),
+            wire_shininess=u(0.05, 0.3),
             wire_reflectance=0.0,
             stain_density=u(0.25, 0.9),
             rust_amount=u(0.0, 0.7),

@@ -46,6 +46,10 @@ LEADING_COLUMNS = (
 )
 
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
 class DatasetError(ValueError):
     """A data set is missing, incomplete, corrupt or not the one asked for."""
 
@@ -54,6 +58,7 @@ def atomic_write_bytes(path: Path, payload: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp's 0600 would make a shared data set private
         with os.fdopen(fd, "wb") as fh:
             fh.write(payload)
         os.replace(tmp, path)
