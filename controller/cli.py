@@ -92,46 +92,31 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- detector commands
-def _load_method(method: str, model: str | None):
-    import detector
+def _load_method(method: str, model: str | None, dataset=None):
+    from controller.methods import MethodError, make_detector
 
-    if method != "ahsl":
-        raise UsageError(f"method {method!r} is not available yet; use --method ahsl")
-    return detector.load(model)
+    try:
+        return make_detector(method, model, dataset)
+    except MethodError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def cmd_train(args: argparse.Namespace) -> int:
     import numpy as np
 
     import detector
-    from sim.dataset import open_dataset, training_patches
+    from sim.dataset import open_dataset
 
     if args.method != "ahsl":
         raise UsageError(f"training {args.method!r} is not available yet; use --method ahsl")
+    from controller.training import training_samples
+
     rng = np.random.default_rng(args.seed)
-    samples = []
-    from tqdm import tqdm
-
-    from sim.dataset import patch_labels
-
     sets = [open_dataset(d) for d in args.data]
-    limit = args.frames_per_set
-    total = sum(min(len(s), limit or len(s)) for s in sets)
     m = args.patch_size
-    with tqdm(total=total, desc="patches", unit="frame", disable=args.quiet) as bar:
-        for ds in sets:
-            indices = list(range(min(len(ds), limit or len(ds))))
-            for img, mask, boxes, labels, row in training_patches(
-                ds, m, rng, per_image=args.per_image, indices=indices
-            ):
-                # The pool: random patches plus the detector's own grid, labelled by the mask
-                # (0 = ambiguous, left out); train() draws from it and mines hard negatives.
-                grid = detector.grid_boxes(*mask.shape, m)
-                pool = np.concatenate([boxes, grid])
-                pool_labels = np.concatenate([labels, patch_labels(mask, grid, m)])
-                truth = {k: row[k] for k in ("has_wire", "theta_deg", "lambda_px")}
-                samples.append((img, pool, pool_labels, truth))
-                bar.update(1)
+    samples = training_samples(sets, m, args.per_image, rng, args.frames_per_set,
+                               progress=not args.quiet)
+    total = len(samples)
     det = detector.train(
         samples, beta=args.beta, filter=args.filter, m=m, P=args.lbp_points,
         R=args.lbp_radius, C=args.C, gamma=args.gamma, grid_search=args.grid_search,
@@ -167,14 +152,15 @@ def _print_evaluation(res: dict) -> None:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     import detector
+    from controller.methods import frame_inputs
     from sim.dataset import open_dataset
 
     ds = open_dataset(args.data)
-    det = _load_method(args.method, args.model)
+    det = _load_method(args.method, args.model, ds)
     n = min(len(ds), args.limit) if args.limit else len(ds)
     from tqdm import tqdm
 
-    frames = ((ds.image(i), ds.rows[i]) for i in range(n))
+    frames = frame_inputs(args.method, ds, n)
     frames = tqdm(frames, total=n, desc=f"evaluate {args.method}", unit="frame",
                   disable=args.quiet)
     res = detector.evaluate(det.detect, frames, method=args.method)

@@ -53,7 +53,7 @@ class GenerateSummary:
 
 def manifest_for(set_name: str, seed: int, count: int, opts: GenerationOptions) -> dict:
     from .labels import Intrinsics
-    from .scene import DEFAULT_WIRE_VARIANTS, camera_fovy_deg
+    from .scene import DEFAULT_WIRE_VARIANTS, camera_fovy_deg, rangefinder_geometry
 
     manifest = {
         "generator_version": GENERATOR_VERSION,
@@ -70,6 +70,9 @@ def manifest_for(set_name: str, seed: int, count: int, opts: GenerationOptions) 
                  "lay_angle_deg": g.lay_angle_deg}
                 for g in DEFAULT_WIRE_VARIANTS
             ],
+            # labels.csv holds range_m (the beam named "range") and range_fan_m (the others,
+            # ';'-joined in the order of these names).
+            "rangefinders": rangefinder_geometry(),
         },
     }
     return json.loads(json.dumps(manifest))  # the form it takes on disk (tuples become lists)

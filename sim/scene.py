@@ -65,6 +65,34 @@ def camera_fovy_deg(arm_xml: Path = ARM_XML) -> float:
     raise SceneError(f"robot model {arm_xml} has no camera named 'hand_eye'")
 
 
+def rangefinder_geometry(arm_xml: Path = ARM_XML) -> dict:
+    """The gripper's rangefinders in the hand-eye camera's CV frame (x right, y down, z ahead).
+
+    ``{"names": [...], "origins_m": [[x, y, z], ...], "directions": [[dx, dy, dz], ...]}``:
+    beam k starts at origin k and runs along direction k (the site's +z, as MuJoCo measures).
+    They are rigid on the gripper, so this holds for every posture.
+    """
+    try:
+        m = mujoco.MjModel.from_xml_path(str(arm_xml))
+    except ValueError as exc:
+        raise SceneError(f"robot model {arm_xml} does not load: {exc}") from exc
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_camlight(m, d)
+    cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "hand_eye")
+    R_wc = d.cam_xmat[cam].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
+    p_wc = d.cam_xpos[cam]
+    names, origins, dirs = [], [], []
+    for i in range(m.nsensor):
+        if m.sensor_type[i] != mujoco.mjtSensor.mjSENS_RANGEFINDER:
+            continue
+        site = m.sensor_objid[i]
+        names.append(m.sensor(i).name)
+        origins.append((R_wc.T @ (d.site_xpos[site] - p_wc)).round(9).tolist())
+        dirs.append((R_wc.T @ d.site_xmat[site].reshape(3, 3)[:, 2]).round(9).tolist())
+    return {"names": names, "origins_m": origins, "directions": dirs}
+
+
 class SceneError(ValueError):
     """The scene cannot be built (a missing or broken asset); the message says what to do."""
 

@@ -1,0 +1,82 @@
+"""Every detection method of CONVENTIONS §4 behind one face: ``detect(input) -> Detection``.
+
+Vision methods take the camera image; ``rangefinder`` takes the gripper's range readings, which
+a data set records with every frame.  :func:`frame_inputs` gives each method its input from a
+data set, so ``evaluate`` and ``reproduce`` treat all methods alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+__all__ = ["METHODS", "TRAINABLE", "MethodError", "make_detector", "frame_inputs",
+           "range_readings"]
+
+METHODS = ("ahsl", "hough", "hog-svm", "lbp-fcm", "rangefinder")
+TRAINABLE = ("ahsl", "hog-svm")
+
+
+class MethodError(ValueError):
+    """An unknown method, or a method that cannot run on what it was given."""
+
+
+def _check(method: str) -> str:
+    if method not in METHODS:
+        raise MethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    return method
+
+
+def make_detector(method: str, model: str | None = None, dataset=None):
+    """The detector of ``method``; ``model`` for trained methods (None: the bundled one);
+    ``dataset`` for the rangefinder (its manifest holds the beam geometry and intrinsics)."""
+    import detector
+
+    _check(method)
+    if method == "ahsl":
+        return detector.load(model)
+    if method == "rangefinder":
+        if dataset is None:
+            raise MethodError("the rangefinder baseline reads range sensors, not images: use it "
+                              "with 'evaluate --data DIR' (or in the closed loop)")
+        cfg = dataset.manifest.get("config", {})
+        geom = cfg.get("rangefinders")
+        intr = dataset.manifest.get("camera_intrinsics")
+        if not geom or not intr:
+            raise MethodError(f"data set {dataset.root} records no rangefinder readings; "
+                              "regenerate it with this version of 'wiregrasp generate'")
+        from detector.rangefinder import RangefinderDetector, RangefinderGeometry
+
+        return RangefinderDetector(RangefinderGeometry.from_manifest(geom), f=intr["fx"],
+                                   width=intr["width"], height=intr["height"])
+    raise MethodError(f"method {method!r} is not available yet")
+
+
+def range_readings(row: dict, names: list[str]) -> np.ndarray:
+    """The readings of one labels.csv row in the order of the manifest's beam ``names``."""
+    try:
+        fan = [float(x) for x in str(row["range_fan_m"]).split(";")]
+        central = float(row["range_m"])
+    except (KeyError, ValueError):
+        raise MethodError("labels.csv has no valid range_m / range_fan_m columns; regenerate "
+                          "the data set") from None
+    fan_names = sorted(n for n in names if n != "range")
+    by_name = dict(zip(fan_names, fan, strict=False))
+    by_name["range"] = central
+    if len(by_name) != len(names):
+        raise MethodError("labels.csv range readings do not match the manifest's beams")
+    return np.array([by_name[n] for n in names])
+
+
+def frame_inputs(method: str, ds, n: int | None = None) -> Iterator[tuple[object, dict]]:
+    """(input, label row) for the first ``n`` frames of data set ``ds``."""
+    _check(method)
+    count = len(ds) if n is None else min(n, len(ds))
+    if method == "rangefinder":
+        names = list(ds.manifest["config"]["rangefinders"]["names"])
+        for i in range(count):
+            yield range_readings(ds.rows[i], names), ds.rows[i]
+    else:
+        for i in range(count):
+            yield ds.image(i), ds.rows[i]

@@ -1,0 +1,36 @@
+"""Training samples from generated data sets, for every trainable method.
+
+A sample is one frame: ``(image, pool boxes, pool labels, truth)``.  The pool is the frame's
+randomly drawn patches (:func:`sim.dataset.training_patches`) plus the detector's own grid,
+labelled by the frame's wire mask (+1 wire, -1 background, 0 ambiguous: left out); the
+trainers draw their patches from it (and mine hard negatives from it when asked).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from tqdm import tqdm
+
+__all__ = ["training_samples"]
+
+
+def training_samples(datasets, m: int, per_image: int, rng: np.random.Generator,
+                     frames_per_set: int | None = None, progress: bool = True) -> list[tuple]:
+    import detector
+    from sim.dataset import patch_labels, training_patches
+
+    total = sum(min(len(ds), frames_per_set or len(ds)) for ds in datasets)
+    samples = []
+    with tqdm(total=total, desc="patches", unit="frame", disable=not progress) as bar:
+        for ds in datasets:
+            indices = list(range(min(len(ds), frames_per_set or len(ds))))
+            for img, mask, boxes, labels, row in training_patches(
+                ds, m, rng, per_image=per_image, indices=indices
+            ):
+                grid = detector.grid_boxes(*mask.shape, m)
+                pool = np.concatenate([boxes, grid])
+                pool_labels = np.concatenate([labels, patch_labels(mask, grid, m)])
+                truth = {k: row[k] for k in ("has_wire", "theta_deg", "lambda_px")}
+                samples.append((img, pool, pool_labels, truth))
+                bar.update(1)
+    return samples

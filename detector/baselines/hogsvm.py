@@ -1,0 +1,477 @@
+"""HOG + SVM baseline (Song et al. 2014, as the seed paper's introduction and §3.3.3 describe it).
+
+Song et al. classify regions of the frame by their histogram of oriented gradients (HOG) with a
+support vector machine; the seed paper runs "the similar method" in its comparison. Here it is
+made comparable with AHSL by changing only the feature: the frame is cut into the same grid of
+m × m patches (:func:`detector.grid_boxes`, stride round(0.75 m)), each patch gets a HOG
+vector, an RBF SVM calls it wire or background, and the centres of the wire patches go to the
+same RANSAC + total-least-squares line step (:func:`detector.fit_line`) and the same θ, λ
+(CONVENTIONS §1). No homomorphic filter (that is AHSL's own contribution): HOG sees the grey
+frame as the camera gave it.
+
+Parameters (the paper gives none for this baseline; these are our choices):
+
+- ``m = 12``: AHSL's patch size, so both methods see the same patches.
+- HOG as ``skimage.feature.hog(patch, orientations=9, pixels_per_cell=(m//2, m//2),
+  cells_per_block=(2, 2), block_norm='L2-Hys')``: Dalal and Triggs' 9 unsigned orientation
+  bins and L2-Hys block normalisation; 6 × 6 cells make a 12 × 12 patch exactly one 2 × 2
+  block, 36 numbers. :func:`hog_features` computes exactly that (to rounding) for all patches
+  at once: the central-difference gradients are computed once per image; within a patch,
+  scikit-image zeroes the row gradient on the patch's first and last rows and the column
+  gradient on its first and last columns, so each patch pixel takes the whole-image gradient
+  with that fixed mask; magnitudes and hard orientation bins are gathered per patch and the
+  cell histograms are one ``bincount``.
+- SVM: RBF kernel on standardised features (training mean and standard deviation), trained by
+  :func:`detector.fit_svm` with wire patches weighted n_neg / n_pos (class balance), C = 2
+  (the paper's C for AHSL) and γ = 1 / 36 (scikit-learn's ``gamma='scale'`` for unit-variance
+  features of this dimension) unless given or grid-searched.
+- Line step: RANSAC threshold round(0.75 m) = 9 px and eq. 17 iterations as AHSL; the no-wire
+  thresholds ``min_positives`` / ``min_inliers`` are chosen on the training frames that carry
+  truth with :func:`detector.choose_thresholds`, exactly as for AHSL (defaults 4 / 4).
+
+The model file is AHSL's format (:mod:`detector.model`): the same five float64 arrays and a
+JSON ``metadata`` string, here with ``method = 'hog-svm'`` and :class:`HogSvmParams` as
+``params``; it loads with ``np.load(allow_pickle=False)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import math
+import zipfile
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .._validate import DetectorError, as_gray_uint8, check_int
+from ..core import Detection
+from ..line import fit_line, line_endpoints, theta_lambda_from_line
+from ..metrics import is_correct
+from ..model import ARRAY_KEYS, FORMAT, FORMAT_VERSION, save_model_file
+from ..patches import box_centres_uv, check_boxes, grid_boxes, patch_index, stride
+from ..svm import RBFDecision, fit_svm
+from ..train import choose_thresholds
+
+__all__ = [
+    "METHOD",
+    "HogSvmParams",
+    "HogSvmDetector",
+    "hog_features",
+    "train_hog_svm",
+    "load_hog_svm",
+    "detection_from_centres",
+]
+
+METHOD = "hog-svm"
+DEFAULT_C = 2.0
+_HOG_EPS = 1e-5  # scikit-image's block-normalisation epsilon
+
+
+# -- HOG ----------------------------------------------------------------------------------
+
+
+def _cells(m: int, ppc: int) -> int:
+    if ppc < 1 or m // ppc < 1:
+        raise DetectorError(f"pixels_per_cell={ppc} does not fit an {m}x{m} patch")
+    return m // ppc
+
+
+@functools.lru_cache(maxsize=16)
+def _patch_layout(m: int, ppc: int):
+    """Per pixel of an m × m patch: which gradient variant it takes, and its cell (−1: none).
+
+    Variant 0: both gradients; 1: row gradient only (first/last column); 2: column gradient
+    only (first/last row); 3: none (corners).
+    """
+    i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+    row_edge = (i == 0) | (i == m - 1)
+    col_edge = (j == 0) | (j == m - 1)
+    variant = np.where(row_edge & col_edge, 3, np.where(col_edge, 1, np.where(row_edge, 2, 0)))
+    n = m // ppc
+    inside = (i < n * ppc) & (j < n * ppc)
+    cell = np.where(inside, (i // ppc) * n + (j // ppc), -1)
+    return variant.ravel().astype(np.int64), cell.ravel().astype(np.int64)
+
+
+def _gradient_maps(gray: np.ndarray, orientations: int) -> tuple[np.ndarray, np.ndarray]:
+    """(4, H·W) magnitudes and (4, H·W) orientation bins of the four gradient variants."""
+    img = gray.astype(np.float64)
+    g_row = np.zeros_like(img)
+    g_col = np.zeros_like(img)
+    g_row[1:-1, :] = img[2:, :] - img[:-2, :]
+    g_col[:, 1:-1] = img[:, 2:] - img[:, :-2]
+    zero = np.zeros_like(img)
+    edges = (180.0 / orientations) * np.arange(1, orientations, dtype=np.float64)
+    mags, bins = [], []
+    for gr, gc in ((g_row, g_col), (g_row, zero), (zero, g_col)):
+        mags.append(np.hypot(gc, gr).ravel())
+        ori = np.rad2deg(np.arctan2(gr, gc)) % 180
+        bins.append(np.searchsorted(edges, ori.ravel(), side="right"))
+    mags.append(zero.ravel())
+    bins.append(np.zeros(img.size, dtype=np.int64))
+    return np.stack(mags), np.stack(bins).astype(np.int64)
+
+
+def hog_features(
+    gray,
+    boxes,
+    m: int = 12,
+    *,
+    orientations: int = 9,
+    pixels_per_cell: int = 6,
+    cells_per_block: int = 2,
+) -> np.ndarray:
+    """(K, n) HOG vectors of the m × m patches at ``boxes`` (top-left (row, col)) of ``gray``.
+
+    Equal to ``skimage.feature.hog(gray[r:r+m, c:c+m], orientations, (ppc, ppc), (cpb, cpb),
+    block_norm='L2-Hys', feature_vector=True)`` for every box (float64 rounding aside);
+    n = blocks² · cpb² · orientations (36 for the defaults).
+    """
+    img = as_gray_uint8(gray, name="gray", min_side=m)
+    orientations = check_int("orientations", orientations, 1, 180)
+    ppc = check_int("pixels_per_cell", pixels_per_cell, 1)
+    cpb = check_int("cells_per_block", cells_per_block, 1)
+    n_cells = _cells(m, ppc)
+    if cpb > n_cells:
+        raise DetectorError(
+            f"cells_per_block={cpb} exceeds the {n_cells} cells of an {m}x{m} patch with "
+            f"pixels_per_cell={ppc}"
+        )
+    boxes = check_boxes(boxes, img.shape, m)
+    mags, bins = _gradient_maps(img, orientations)
+    return _hog_from_maps(mags, bins, img.shape, boxes, m, orientations, ppc, cpb)
+
+
+def _hog_from_maps(mags, bins, shape, boxes, m, orientations, ppc, cpb) -> np.ndarray:
+    k = len(boxes)
+    n_cells = m // ppc
+    variant, cell = _patch_layout(m, ppc)
+    keep = cell >= 0
+    variant, cell = variant[keep], cell[keep]
+    idx = patch_index(boxes, shape[1], m)[:, keep]  # (K, n_px)
+    flat = variant[None, :] * (shape[0] * shape[1]) + idx
+    mag = mags.ravel()[flat]
+    key = (np.arange(k, dtype=np.int64)[:, None] * (n_cells * n_cells) + cell[None, :])
+    key = key * orientations + bins.ravel()[flat]
+    hist = np.bincount(key.ravel(), weights=mag.ravel(), minlength=k * n_cells**2 * orientations)
+    hist = hist.reshape(k, n_cells, n_cells, orientations) / float(ppc * ppc)
+    nb = n_cells - cpb + 1
+    out = np.empty((k, nb, nb, cpb, cpb, orientations))
+    for r in range(nb):
+        for c in range(nb):
+            blk = hist[:, r : r + cpb, c : c + cpb, :]
+            norm = np.sqrt(np.einsum("kijo,kijo->k", blk, blk) + _HOG_EPS**2)
+            blk = np.minimum(blk / norm[:, None, None, None], 0.2)
+            norm = np.sqrt(np.einsum("kijo,kijo->k", blk, blk) + _HOG_EPS**2)
+            out[:, r, c] = blk / norm[:, None, None, None]
+    return out.reshape(k, -1)
+
+
+# -- the shared line step -----------------------------------------------------------------
+
+
+def detection_from_centres(
+    centres_uv,
+    shape: tuple[int, int],
+    *,
+    n_patches: int,
+    threshold_px: float,
+    iterations: int | None,
+    min_positives: int,
+    min_inliers: int,
+    max_abs_theta_deg: float = 89.0,
+    rng=None,
+) -> Detection:
+    """RANSAC line through the wire patches' centres → :class:`Detection`, AHSL's rule.
+
+    Found when there are at least ``min_positives`` centres, the line holds at least
+    ``min_inliers`` of them and it is not (nearly) horizontal. ``rng`` seeds RANSAC (default 0).
+    """
+    centres = np.asarray(centres_uv, dtype=np.float64).reshape(-1, 2)
+    rng = np.random.default_rng(0 if rng is None else rng)
+    fit = fit_line(centres, threshold_px=threshold_px, iterations=iterations, rng=rng)
+    theta_lam = (
+        theta_lambda_from_line(fit.point, fit.direction, shape, max_abs_theta_deg) if fit else None
+    )
+    n_in = fit.n_inliers if fit else 0
+    common = dict(
+        n_patches=int(n_patches),
+        n_positives=len(centres),
+        n_inliers=n_in,
+        centres_uv=centres,
+        inliers=fit.inliers if fit else np.zeros(len(centres), dtype=bool),
+    )
+    found = theta_lam is not None and len(centres) >= min_positives and n_in >= min_inliers
+    if not found:
+        return Detection(False, **common)
+    return Detection(
+        True,
+        theta_deg=theta_lam[0],
+        lambda_px=theta_lam[1],
+        endpoints_uv=line_endpoints(fit.point, fit.direction, shape),
+        **common,
+    )
+
+
+# -- the detector -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class HogSvmParams:
+    """Every knob of the HOG + SVM baseline (see the module docstring); stored in the model."""
+
+    m: int = 12
+    orientations: int = 9
+    pixels_per_cell: int = 6
+    cells_per_block: int = 2
+    C: float = DEFAULT_C
+    gamma: float = 1.0 / 36.0
+    scaler: str = "standard"
+    ransac_threshold_px: float = 9.0
+    ransac_iterations: int | None = None
+    min_positives: int = 4
+    min_inliers: int = 4
+    max_abs_theta_deg: float = 89.0
+    class_weight_pos: float = 1.0
+
+    def __post_init__(self):
+        check_int("m", self.m, 4, 128)
+        check_int("orientations", self.orientations, 1, 180)
+        ppc = check_int("pixels_per_cell", self.pixels_per_cell, 1)
+        cpb = check_int("cells_per_block", self.cells_per_block, 1)
+        if cpb > _cells(self.m, ppc):
+            raise DetectorError(f"cells_per_block={cpb} does not fit an {self.m}x{self.m} patch")
+        check_int("min_positives", self.min_positives, 2)
+        check_int("min_inliers", self.min_inliers, 2)
+        if not (math.isfinite(self.ransac_threshold_px) and self.ransac_threshold_px > 0):
+            raise DetectorError(f"ransac_threshold_px must be > 0, got {self.ransac_threshold_px}")
+
+    @property
+    def n_features(self) -> int:
+        nb = self.m // self.pixels_per_cell - self.cells_per_block + 1
+        return nb * nb * self.cells_per_block**2 * self.orientations
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+class HogSvmDetector:
+    """HOG features of grid patches → RBF SVM → RANSAC line → θ, λ (Song et al. 2014)."""
+
+    name = METHOD
+
+    def __init__(self, decision: RBFDecision, params: HogSvmParams, training: dict | None = None):
+        if decision.n_features != params.n_features:
+            raise DetectorError(
+                f"the SVM expects {decision.n_features} features but the HOG parameters give "
+                f"{params.n_features}"
+            )
+        self.decision = decision
+        self.params = params
+        self.training = dict(training or {})
+
+    def features(self, gray: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+        """(K, n) HOG vectors of a validated grey image at ``boxes``."""
+        p = self.params
+        mags, bins = _gradient_maps(gray, p.orientations)
+        return _hog_from_maps(mags, bins, gray.shape, boxes, p.m, p.orientations,
+                              p.pixels_per_cell, p.cells_per_block)  # fmt: skip
+
+    def patch_decisions(self, image) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+        """(grid boxes (N, 2), SVM decisions (N,), image shape); constant image → all −inf."""
+        gray = as_gray_uint8(image, min_side=self.params.m)
+        boxes = grid_boxes(*gray.shape, self.params.m)
+        if gray.min() == gray.max():
+            return boxes, np.full(len(boxes), -np.inf), gray.shape
+        return boxes, self.decision.decision(self.features(gray, boxes)), gray.shape
+
+    def detect(self, image, *, rng=None) -> Detection:
+        """Detect the wire in an (H, W) or (H, W, 3) uint8 frame (``rng`` seeds RANSAC)."""
+        boxes, dec, shape = self.patch_decisions(image)
+        return self._from_decisions(boxes, dec, shape, rng=rng)
+
+    def _from_decisions(self, boxes, dec, shape, *, rng=None, loose: bool = False) -> Detection:
+        p = self.params
+        return detection_from_centres(
+            box_centres_uv(boxes[dec > 0], p.m),
+            shape,
+            n_patches=len(boxes),
+            threshold_px=p.ransac_threshold_px,
+            iterations=p.ransac_iterations,
+            min_positives=2 if loose else p.min_positives,
+            min_inliers=2 if loose else p.min_inliers,
+            max_abs_theta_deg=p.max_abs_theta_deg,
+            rng=rng,
+        )
+
+    def with_params(self, **changes) -> HogSvmDetector:
+        """A copy with some parameters changed (e.g. thresholds); the SVM is shared."""
+        return HogSvmDetector(
+            self.decision, dataclasses.replace(self.params, **changes), self.training
+        )
+
+    def save(self, path) -> Path:
+        """Write the model file atomically (AHSL's npz format, method 'hog-svm')."""
+        d = self.decision
+        arrays = {
+            "support_vectors": d.support_vectors,
+            "dual_coef": d.dual_coef,
+            "intercept": np.array([d.intercept]),
+            "scale_mean": d.scale_mean,
+            "scale_std": d.scale_std,
+        }
+        meta = {"method": METHOD, "params": self.params.to_json(), "training": self.training}
+        return save_model_file(path, arrays, meta)
+
+
+def load_hog_svm(path) -> HogSvmDetector:
+    """Load a model written by :meth:`HogSvmDetector.save`; DetectorError naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise DetectorError(
+            f"model file {path} does not exist; train one with `wiregrasp train --method "
+            "hog-svm --data DIR --out MODEL` or pass an existing --model"
+        )
+    bad = f"model file {path} is not a wiregrasp hog-svm model"
+    try:
+        with open(path, "rb") as fh:
+            z = np.load(fh, allow_pickle=False)
+            if not hasattr(z, "files"):
+                raise DetectorError(f"{bad} (a bare .npy array, not an .npz archive)")
+            with z:
+                missing = [k for k in (*ARRAY_KEYS, "metadata") if k not in z.files]
+                if missing:
+                    raise DetectorError(f"{bad} (missing {', '.join(missing)}); retrain it")
+                arrays = {k: np.array(z[k], dtype=np.float64) for k in ARRAY_KEYS}
+                meta = json.loads(str(z["metadata"][()]))
+    except DetectorError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, TypeError) as exc:
+        raise DetectorError(f"{bad} or is corrupt ({type(exc).__name__}: {exc}); retrain it") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise DetectorError(f"{bad} (metadata format is not {FORMAT!r})")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise DetectorError(
+            f"model file {path} has format version {meta.get('format_version')!r}; this code "
+            f"reads version {FORMAT_VERSION}: retrain it"
+        )
+    if meta.get("method") != METHOD:
+        raise DetectorError(
+            f"model file {path} is for method {meta.get('method')!r}, not {METHOD!r}; pass "
+            f"--method {meta.get('method')} or a hog-svm model"
+        )
+    raw = meta.get("params")
+    try:
+        params = HogSvmParams(**{k: raw[k] for k in HogSvmParams.__dataclass_fields__})
+    except (TypeError, KeyError, ValueError) as exc:
+        raise DetectorError(f"model file {path} has bad parameters ({exc}); retrain it") from None
+    sv, dc = arrays["support_vectors"], arrays["dual_coef"]
+    d = params.n_features
+    ok = (
+        sv.ndim == 2
+        and sv.shape[1] == d
+        and dc.shape == (sv.shape[0],)
+        and arrays["intercept"].shape == (1,)
+        and arrays["scale_mean"].shape == (d,)
+        and arrays["scale_std"].shape == (d,)
+        and all(np.all(np.isfinite(a)) for a in arrays.values())
+        and np.all(arrays["scale_std"] > 0)
+    )
+    if not ok:
+        raise DetectorError(f"model file {path} has inconsistent arrays; retrain it")
+    decision = RBFDecision(
+        support_vectors=sv,
+        dual_coef=dc,
+        intercept=float(arrays["intercept"][0]),
+        gamma=float(params.gamma),
+        scale_mean=arrays["scale_mean"],
+        scale_std=arrays["scale_std"],
+    )
+    training = meta.get("training")
+    return HogSvmDetector(decision, params, training if isinstance(training, dict) else None)
+
+
+# -- training -----------------------------------------------------------------------------
+
+
+def train_hog_svm(
+    samples: Iterable,
+    *,
+    m: int = 12,
+    C: float | None = None,
+    gamma: float | None = None,
+    grid_search: bool = False,
+    rng=None,
+) -> HogSvmDetector:
+    """Fit the HOG + SVM baseline on ``samples`` shaped as for :func:`detector.train`.
+
+    Each sample is ``(image, boxes (K, 2) top-left (row, col), labels (K,) in {+1, −1, 0})``
+    with an optional fourth ``truth`` mapping (``has_wire, theta_deg, lambda_px``); label 0 is
+    left out. Frames with truth choose ``min_positives`` / ``min_inliers``. C and γ default to
+    2 and 1/36 (module docstring); ``grid_search`` tunes them by cross-validation.
+    """
+    rng = np.random.default_rng(rng)
+    m = check_int("m", m, 4, 128)
+    base = HogSvmParams(m=m, pixels_per_cell=max(1, m // 2))
+    feats, labs, prepared = [], [], []
+    for k, sample in enumerate(samples):
+        if not isinstance(sample, tuple | list) or len(sample) not in (3, 4):
+            raise DetectorError(
+                f"sample {k} must be (image, boxes, labels) or (image, boxes, labels, truth)"
+            )
+        image, boxes, labels = sample[:3]
+        truth = sample[3] if len(sample) == 4 else None
+        gray = as_gray_uint8(image, name=f"sample {k} image", min_side=m)
+        boxes = check_boxes(boxes, gray.shape, m)
+        labels = np.asarray(labels).reshape(-1).astype(np.int64)
+        if labels.shape[0] != boxes.shape[0]:
+            raise DetectorError(f"sample {k}: {len(boxes)} boxes but {labels.shape[0]} labels")
+        keep = labels != 0
+        if keep.any():
+            mags, bins = _gradient_maps(gray, base.orientations)
+            feats.append(_hog_from_maps(mags, bins, gray.shape, boxes[keep], m,
+                                        base.orientations, base.pixels_per_cell,
+                                        base.cells_per_block))  # fmt: skip
+            labs.append(labels[keep])
+        if truth is not None:
+            if not isinstance(truth, Mapping) or any(
+                key not in truth for key in ("has_wire", "theta_deg", "lambda_px")
+            ):
+                raise DetectorError(
+                    f"sample {k}: truth must be a mapping with has_wire, theta_deg, lambda_px"
+                )
+            prepared.append((gray, truth))
+    if not feats:
+        raise DetectorError("no training patches: pass samples with at least one box each")
+    X, y = np.concatenate(feats), np.concatenate(labs)
+    decision, summary = fit_svm(
+        X, y, C=DEFAULT_C if C is None and not grid_search else C,
+        gamma=base.gamma if gamma is None and not grid_search else gamma,
+        grid_search=grid_search, scaler="standard", rng=rng, balance_classes=True,
+    )  # fmt: skip
+    params = dataclasses.replace(
+        base,
+        C=float(summary["C"]),
+        gamma=float(summary["gamma"]),
+        ransac_threshold_px=float(stride(m)),
+        class_weight_pos=float(summary["class_weight_pos"]),
+    )
+    summary["n_images"] = len(feats)
+    det = HogSvmDetector(decision, params, summary)
+    if prepared:
+        records = []
+        for gray, truth in prepared:
+            boxes, dec, shape = det.patch_decisions(gray)
+            d = det._from_decisions(boxes, dec, shape, loose=True)
+            ok = d.found and is_correct(True, d.theta_deg, d.lambda_px, {**truth, "has_wire": 1})
+            records.append({"n_positives": d.n_positives, "n_inliers": d.n_inliers,
+                            "fit_ok": ok, "has_wire": bool(int(truth["has_wire"]))})  # fmt: skip
+        a, b, acc = choose_thresholds(records)
+        det = det.with_params(min_positives=a, min_inliers=b)
+        det.training.update(threshold_frames=len(prepared), threshold_train_accuracy=acc,
+                            min_positives=a, min_inliers=b)  # fmt: skip
+    return det
