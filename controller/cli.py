@@ -8,6 +8,7 @@ as one JSON object.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -105,11 +106,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     import numpy as np
 
     import detector
-    from sim.dataset import open_dataset
-
-    if args.method != "ahsl":
-        raise UsageError(f"training {args.method!r} is not available yet; use --method ahsl")
     from controller.training import training_samples
+    from sim.dataset import open_dataset
 
     rng = np.random.default_rng(args.seed)
     sets = [open_dataset(d) for d in args.data]
@@ -117,37 +115,47 @@ def cmd_train(args: argparse.Namespace) -> int:
     samples = training_samples(sets, m, args.per_image, rng, args.frames_per_set,
                                progress=not args.quiet)
     total = len(samples)
-    det = detector.train(
-        samples, beta=args.beta, filter=args.filter, m=m, P=args.lbp_points,
-        R=args.lbp_radius, C=args.C, gamma=args.gamma, grid_search=args.grid_search,
-        scaler=args.scaler, per_image=args.per_image, mining_rounds=args.mining_rounds,
-        mine_per_image=args.mine_per_image, rng=rng,
-    )
+    if args.method == "hog-svm":
+        from controller.training import subsample
+        from detector.baselines import train_hog_svm
+
+        det = train_hog_svm(subsample(samples, args.per_image, rng), m=m, C=args.C,
+                            gamma=args.gamma, grid_search=args.grid_search, rng=rng)
+    else:
+        det = detector.train(
+            samples, beta=args.beta, filter=args.filter, m=m, P=args.lbp_points,
+            R=args.lbp_radius, C=args.C, gamma=args.gamma, grid_search=args.grid_search,
+            scaler=args.scaler, per_image=args.per_image, mining_rounds=args.mining_rounds,
+            mine_per_image=args.mine_per_image, rng=rng,
+        )
     det.training["data"] = [str(Path(d).name) for d in args.data]
     path = det.save(args.out)
     info = det.training
     print(f"trained {args.method} on {total} frames ({info.get('n_train')} patches, "
           f"{info.get('n_support')} support vectors) -> {path}")
-    _write_json(args.json, {"model": str(path), "params": det.params.__dict__, **info})
+    _write_json(args.json, {"model": str(path), "params": dataclasses.asdict(det.params),
+                            **info})
     return 0
 
 
 def _print_evaluation(res: dict) -> None:
     print(f"{res['method']}: accuracy {res['accuracy']:.3f} ({res['correct']}/{res['n']}), "
           f"{res['ms_per_frame']:.2f} ms/frame")
-    for key in ("by_light_bucket", "by_has_wire"):
-        part = res.get(key) or {}
-        if part:
-            cells = ", ".join(
-                f"{k} {v['accuracy']:.3f} (n={v['n']})" if isinstance(v, dict) else f"{k} {v}"
-                for k, v in part.items()
-            )
-            print(f"  {key.replace('_', ' ')}: {cells}")
+    buckets = res.get("by_light_bucket") or {}
+    if buckets:
+        print("  by lighting: " + ", ".join(
+            f"{k} {v['accuracy']:.3f} (n={v['n']})" for k, v in buckets.items()))
+    parts = [f"{k.replace('_', '-')} {res[k]['accuracy']:.3f} (n={res[k]['n']})"
+             for k in ("wire", "no_wire") if isinstance(res.get(k), dict)]
+    if parts:
+        print("  frames with a wire / without: " + ", ".join(parts))
     extra = {k: res[k] for k in ("mean_abs_dtheta_deg", "mean_abs_dlambda_px", "misses",
                                  "wrong_line", "false_alarms") if k in res}
     if extra:
         print("  " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
                                for k, v in extra.items()))
+    print("  (mean |dtheta|, |dlambda| over wire frames where a line was found; misses: wire "
+          "frames reported empty; wrong-line: a line outside 3 deg / 5 px)")
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -203,6 +211,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from controller.reproduce import run
+
+    r = run(args.out, quick=args.quick, workers=args.workers, progress=not args.quiet)
+    print((Path(args.out) / "report.md").read_text())
+    print(f"reproduce: wrote table2.md, figure13.csv, figure13.png, table3.md, figure14.png, "
+          f"report.md and results.json to {args.out} in {r['wall_s'] / 60:.1f} min")
+    _write_json(args.json, r)
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from controller.demo import run
 
@@ -212,6 +231,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
+    from controller.methods import METHODS, TRAINABLE
+
     p = _Parser(prog="wiregrasp", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
@@ -234,7 +255,8 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train a detector on generated data sets")
     t.add_argument("--data", required=True, nargs="+", metavar="DIR", help="data set(s)")
     t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (.npz)")
-    t.add_argument("--method", default="ahsl", help="detector method (default ahsl)")
+    t.add_argument("--method", default="ahsl", choices=TRAINABLE,
+                   help="detector method to train (default ahsl)")
     t.add_argument("--beta", type=_fraction, default=0.2,
                    help="mixing coefficient of global features, eq. 12 (default 0.2)")
     t.add_argument("--filter", choices=["adaptive", "fixed", "off"], default="adaptive",
@@ -263,7 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("evaluate", help="accuracy (CONVENTIONS §1) of a method on a data set")
     e.add_argument("--data", required=True, metavar="DIR")
     e.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
-    e.add_argument("--method", default="ahsl", help="detector method (default ahsl)")
+    e.add_argument("--method", default="ahsl", choices=METHODS,
+                   help="detection method (default ahsl)")
     e.add_argument("--limit", type=_positive_int, default=None, help="first N frames only")
     common(e)
     e.set_defaults(func=cmd_evaluate)
@@ -271,7 +294,8 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("detect", help="detect the wire in images: one JSON line per image")
     d.add_argument("images", nargs="+", metavar="IMAGE")
     d.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
-    d.add_argument("--method", default="ahsl", help="detector method (default ahsl)")
+    d.add_argument("--method", default="ahsl", choices=[m for m in METHODS if m != "rangefinder"],
+                   help="vision method (default ahsl)")
     common(d)
     d.set_defaults(func=cmd_detect)
 
@@ -284,6 +308,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--seed", type=_seed, default=2024, help="seed of the rendered frames")
     common(b)
     b.set_defaults(func=cmd_bench)
+
+    r = sub.add_parser("reproduce",
+                       help="the paper's Table II, Figure 13 and Table III on synthetic A and B")
+    r.add_argument("--out", required=True, help="report folder (data sets go in DIR/data)")
+    r.add_argument("--quick", action="store_true",
+                   help="small sets (all 21 values of beta kept), a few minutes")
+    r.add_argument("--workers", type=_workers, default=2,
+                   help="worker processes for generating the sets (default 2)")
+    common(r)
+    r.set_defaults(func=cmd_reproduce)
 
     m = sub.add_parser("demo", help="the main job on defaults (see the README)")
     m.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
@@ -308,6 +342,9 @@ def main(argv: list[str] | None = None) -> int:
     except (UsageError, DatasetError, SceneError, DetectorError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print(f"{prog}: interrupted; nothing complete was lost: run the same command again to "
               "resume", file=sys.stderr)

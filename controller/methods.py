@@ -12,7 +12,7 @@ from collections.abc import Iterator
 import numpy as np
 
 __all__ = ["METHODS", "TRAINABLE", "MethodError", "make_detector", "frame_inputs",
-           "range_readings"]
+           "range_readings", "default_model_path"]
 
 METHODS = ("ahsl", "hough", "hog-svm", "lbp-fcm", "rangefinder")
 TRAINABLE = ("ahsl", "hog-svm")
@@ -50,7 +50,21 @@ def make_detector(method: str, model: str | None = None, dataset=None):
 
         return RangefinderDetector(RangefinderGeometry.from_manifest(geom), f=intr["fx"],
                                    width=intr["width"], height=intr["height"])
-    raise MethodError(f"method {method!r} is not available yet")
+    from detector.baselines import make_baseline
+
+    if method == "hog-svm":
+        path = model if model is not None else default_model_path(method)
+        return make_baseline(method, model=path)
+    return make_baseline(method)
+
+
+def default_model_path(method: str):
+    """The bundled model of a trained method (assets/models/)."""
+    import detector
+
+    if method == "ahsl":
+        return detector.default_model_path()
+    return detector.default_model_path().parent / f"{method.replace('-', '')}_default.npz"
 
 
 def range_readings(row: dict, names: list[str]) -> np.ndarray:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from tqdm import tqdm
 
-__all__ = ["training_samples"]
+__all__ = ["training_samples", "subsample"]
 
 
 def training_samples(datasets, m: int, per_image: int, rng: np.random.Generator,
@@ -34,3 +34,15 @@ def training_samples(datasets, m: int, per_image: int, rng: np.random.Generator,
                 samples.append((img, pool, pool_labels, truth))
                 bar.update(1)
     return samples
+
+
+def subsample(samples: list[tuple], per_image: int, rng: np.random.Generator) -> list[tuple]:
+    """Each sample's pool cut down to at most ``per_image`` patches (up to a third wire), as
+    :func:`detector.train` draws its first fit."""
+    from detector.train import initial_subset
+
+    out = []
+    for img, boxes, labels, truth in samples:
+        keep = initial_subset(labels, per_image, rng)
+        out.append((img, boxes[keep], labels[keep], truth))
+    return out

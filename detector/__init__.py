@@ -7,6 +7,15 @@
 """
 
 from ._validate import DetectorError
+from .baselines import (
+    HogSvmDetector,
+    HoughDetector,
+    LbpFcmDetector,
+    fuzzy_cmeans,
+    hog_features,
+    load_hog_svm,
+    train_hog_svm,
+)
 from .bench import run_bench
 from .core import NO_WIRE_LAMBDA, Detection, Detector, Params, default_model_path, load
 from .features import patch_features
@@ -45,4 +54,11 @@ __all__ = [
     "evaluate",
     "is_correct",
     "run_bench",
+    "HoughDetector",
+    "HogSvmDetector",
+    "LbpFcmDetector",
+    "train_hog_svm",
+    "load_hog_svm",
+    "hog_features",
+    "fuzzy_cmeans",
 ]

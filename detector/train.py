@@ -172,7 +172,7 @@ def train(
         chosen = [np.ones(len(y), dtype=bool) for _, y in pools]
     else:
         per_image = check_int("per_image", per_image, 2)
-        chosen = [_initial_subset(y, per_image, rng) for _, y in pools]
+        chosen = [initial_subset(y, per_image, rng) for _, y in pools]
 
     def stack():
         X = np.concatenate([f[c] for (f, _), c in zip(pools, chosen, strict=True)])
@@ -233,7 +233,7 @@ def train(
     return det
 
 
-def _initial_subset(labels: np.ndarray, per_image: int, rng: np.random.Generator) -> np.ndarray:
+def initial_subset(labels: np.ndarray, per_image: int, rng: np.random.Generator) -> np.ndarray:
     """At most ``per_image`` pool entries: up to a third positives, the rest negatives."""
     pos = np.flatnonzero(labels == 1)
     neg = np.flatnonzero(labels == -1)

@@ -34,6 +34,7 @@ class FrameRenderer:
         self._ids = np.empty((height, width, 3), dtype=np.uint8)
         # Show groups 0-2 (visual geoms); group 3 holds collision-only geoms.
         self._opt.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = 0
+        self._opt.sitegroup[:] = 0  # sites are markers for the physics, not for the camera
         self._opt.geomgroup[:] = 0
         self._opt.geomgroup[:3] = 1
 

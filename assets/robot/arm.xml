@@ -171,22 +171,22 @@
                 <site name="range_site" pos="0 0 0.021"/>
                 <!-- rangefinder fan: row r0 at x = +0.03 (image top), r1 at x = -0.03;
                      k = 0..7 from y = -0.06 (image left) to y = +0.06 (image right) -->
-                <site name="range_fan_r0_0" pos="0.03 -0.06 0.022"/>
-                <site name="range_fan_r0_1" pos="0.03 -0.042857143 0.022"/>
-                <site name="range_fan_r0_2" pos="0.03 -0.025714286 0.022"/>
-                <site name="range_fan_r0_3" pos="0.03 -0.008571429 0.022"/>
-                <site name="range_fan_r0_4" pos="0.03 0.008571429 0.022"/>
-                <site name="range_fan_r0_5" pos="0.03 0.025714286 0.022"/>
-                <site name="range_fan_r0_6" pos="0.03 0.042857143 0.022"/>
-                <site name="range_fan_r0_7" pos="0.03 0.06 0.022"/>
-                <site name="range_fan_r1_0" pos="-0.03 -0.06 0.022"/>
-                <site name="range_fan_r1_1" pos="-0.03 -0.042857143 0.022"/>
-                <site name="range_fan_r1_2" pos="-0.03 -0.025714286 0.022"/>
-                <site name="range_fan_r1_3" pos="-0.03 -0.008571429 0.022"/>
-                <site name="range_fan_r1_4" pos="-0.03 0.008571429 0.022"/>
-                <site name="range_fan_r1_5" pos="-0.03 0.025714286 0.022"/>
-                <site name="range_fan_r1_6" pos="-0.03 0.042857143 0.022"/>
-                <site name="range_fan_r1_7" pos="-0.03 0.06 0.022"/>
+                <site name="range_fan_r0_0" pos="0.03 -0.0525 0.022"/>
+                <site name="range_fan_r0_1" pos="0.03 -0.0375 0.022"/>
+                <site name="range_fan_r0_2" pos="0.03 -0.0225 0.022"/>
+                <site name="range_fan_r0_3" pos="0.03 -0.0075 0.022"/>
+                <site name="range_fan_r0_4" pos="0.03 0.0075 0.022"/>
+                <site name="range_fan_r0_5" pos="0.03 0.0225 0.022"/>
+                <site name="range_fan_r0_6" pos="0.03 0.0375 0.022"/>
+                <site name="range_fan_r0_7" pos="0.03 0.0525 0.022"/>
+                <site name="range_fan_r1_0" pos="-0.03 -0.0525 0.022"/>
+                <site name="range_fan_r1_1" pos="-0.03 -0.0375 0.022"/>
+                <site name="range_fan_r1_2" pos="-0.03 -0.0225 0.022"/>
+                <site name="range_fan_r1_3" pos="-0.03 -0.0075 0.022"/>
+                <site name="range_fan_r1_4" pos="-0.03 0.0075 0.022"/>
+                <site name="range_fan_r1_5" pos="-0.03 0.0225 0.022"/>
+                <site name="range_fan_r1_6" pos="-0.03 0.0375 0.022"/>
+                <site name="range_fan_r1_7" pos="-0.03 0.0525 0.022"/>
 
                 <!-- clamp jaw: a lever hinged about x at the top of the post; q = 0 points it
                      up (open), q = pi/2 lays it over the groove so the pinch roller touches

@@ -25,9 +25,14 @@ Parameters (the paper gives none for this baseline; these are our choices):
   :func:`detector.fit_svm` with wire patches weighted n_neg / n_pos (class balance), C = 2
   (the paper's C for AHSL) and γ = 1 / 36 (scikit-learn's ``gamma='scale'`` for unit-variance
   features of this dimension) unless given or grid-searched.
-- Line step: RANSAC threshold round(0.75 m) = 9 px and eq. 17 iterations as AHSL; the no-wire
-  thresholds ``min_positives`` / ``min_inliers`` are chosen on the training frames that carry
-  truth with :func:`detector.choose_thresholds`, exactly as for AHSL (defaults 4 / 4).
+- Line step: :func:`detector.fit_line` with eq. 17 iterations as AHSL; the no-wire thresholds
+  ``min_positives`` / ``min_inliers`` are chosen on the training frames that carry truth with
+  :func:`detector.choose_thresholds`, exactly as for AHSL (defaults 4 / 4). The RANSAC inlier
+  band is AHSL's s = round(0.75 m) = 9 px or 2 s = 18 px, whichever gives the better accuracy
+  on those frames (ties: 9 px): HOG responds to the wire's borders, so patches straddling
+  them are often called wire, the positive centres then fill a band about (wire width + m)
+  wide, and a 9 px band can lock onto one side of it (on drawn frames λ was off by up to
+  6 px with 9 px and within 1 px with 18 px). Without truth frames the band stays 9 px.
 
 The model file is AHSL's format (:mod:`detector.model`): the same five float64 arrays and a
 JSON ``metadata`` string, here with ``method = 'hog-svm'`` and :class:`HogSvmParams` as
@@ -97,23 +102,45 @@ def _patch_layout(m: int, ppc: int):
     return variant.ravel().astype(np.int64), cell.ravel().astype(np.int64)
 
 
+@functools.lru_cache(maxsize=4)
+def _polar_lut(orientations: int) -> tuple[np.ndarray, np.ndarray]:
+    """Magnitude and orientation bin of every integer gradient pair (g_row, g_col) in ±255.
+
+    Computed with scikit-image's own formulas (``hypot``, ``rad2deg(arctan2) % 180``, hard
+    bins [180 i / n, 180 (i + 1) / n)), so a lookup equals its per-pixel arithmetic.
+    """
+    g = np.arange(-255, 256, dtype=np.float64)
+    gr, gc = np.meshgrid(g, g, indexing="ij")
+    mag = np.hypot(gc, gr).ravel()
+    ori = (np.rad2deg(np.arctan2(gr, gc)) % 180).ravel()
+    edges = (180.0 / orientations) * np.arange(1, orientations, dtype=np.float64)
+    return mag, np.searchsorted(edges, ori, side="right").astype(np.int64)
+
+
 def _gradient_maps(gray: np.ndarray, orientations: int) -> tuple[np.ndarray, np.ndarray]:
-    """(4, H·W) magnitudes and (4, H·W) orientation bins of the four gradient variants."""
-    img = gray.astype(np.float64)
+    """(4, H·W) magnitudes and (4, H·W) orientation bins of the four gradient variants.
+
+    Variant 0: both central differences; 1: the row gradient alone; 2: the column gradient
+    alone; 3: none (see :func:`_patch_layout`). Gradients are integers, so magnitude and bin
+    come from :func:`_polar_lut`.
+    """
+    img = gray.astype(np.int32)
     g_row = np.zeros_like(img)
     g_col = np.zeros_like(img)
     g_row[1:-1, :] = img[2:, :] - img[:-2, :]
     g_col[:, 1:-1] = img[:, 2:] - img[:, :-2]
-    zero = np.zeros_like(img)
-    edges = (180.0 / orientations) * np.arange(1, orientations, dtype=np.float64)
-    mags, bins = [], []
-    for gr, gc in ((g_row, g_col), (g_row, zero), (zero, g_col)):
-        mags.append(np.hypot(gc, gr).ravel())
-        ori = np.rad2deg(np.arctan2(gr, gc)) % 180
-        bins.append(np.searchsorted(edges, ori.ravel(), side="right"))
-    mags.append(zero.ravel())
-    bins.append(np.zeros(img.size, dtype=np.int64))
-    return np.stack(mags), np.stack(bins).astype(np.int64)
+    mag_lut, bin_lut = _polar_lut(orientations)
+    flat = ((g_row + 255) * 511 + (g_col + 255)).ravel()
+    n = flat.size
+    mags = np.empty((4, n))
+    bins = np.zeros((4, n), dtype=np.int64)
+    mags[0] = mag_lut[flat]
+    bins[0] = bin_lut[flat]
+    mags[1] = np.abs(g_row).ravel()  # hypot(0, g) = |g|; orientation 90° (any bin if g = 0)
+    bins[1] = bin_lut[256 * 511 + 255]  # the bin of (g_row, g_col) = (1, 0)
+    mags[2] = np.abs(g_col).ravel()  # orientation 0° or 180° % 180 = 0°: bin 0
+    mags[3] = 0.0
+    return mags, bins
 
 
 def hog_features(
@@ -128,7 +155,8 @@ def hog_features(
     """(K, n) HOG vectors of the m × m patches at ``boxes`` (top-left (row, col)) of ``gray``.
 
     Equal to ``skimage.feature.hog(gray[r:r+m, c:c+m], orientations, (ppc, ppc), (cpb, cpb),
-    block_norm='L2-Hys', feature_vector=True)`` for every box (float64 rounding aside);
+    block_norm='L2-Hys', feature_vector=True)`` for every box to ~1e-7 (scikit-image rounds its
+    cell sums more coarsely);
     n = blocks² · cpb² · orientations (36 for the defaults).
     """
     img = as_gray_uint8(gray, name="gray", min_side=m)
@@ -155,7 +183,7 @@ def _hog_from_maps(mags, bins, shape, boxes, m, orientations, ppc, cpb) -> np.nd
     idx = patch_index(boxes, shape[1], m)[:, keep]  # (K, n_px)
     flat = variant[None, :] * (shape[0] * shape[1]) + idx
     mag = mags.ravel()[flat]
-    key = (np.arange(k, dtype=np.int64)[:, None] * (n_cells * n_cells) + cell[None, :])
+    key = np.arange(k, dtype=np.int64)[:, None] * (n_cells * n_cells) + cell[None, :]
     key = key * orientations + bins.ravel()[flat]
     hist = np.bincount(key.ravel(), weights=mag.ravel(), minlength=k * n_cells**2 * orientations)
     hist = hist.reshape(k, n_cells, n_cells, orientations) / float(ppc * ppc)
@@ -351,7 +379,9 @@ def load_hog_svm(path) -> HogSvmDetector:
     except DetectorError:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, TypeError) as exc:
-        raise DetectorError(f"{bad} or is corrupt ({type(exc).__name__}: {exc}); retrain it") from None
+        raise DetectorError(
+            f"{bad} or is corrupt ({type(exc).__name__}: {exc}); retrain it"
+        ) from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise DetectorError(f"{bad} (metadata format is not {FORMAT!r})")
     if meta.get("format_version") != FORMAT_VERSION:
@@ -405,6 +435,7 @@ def train_hog_svm(
     C: float | None = None,
     gamma: float | None = None,
     grid_search: bool = False,
+    ransac_threshold_px: float | None = None,
     rng=None,
 ) -> HogSvmDetector:
     """Fit the HOG + SVM baseline on ``samples`` shaped as for :func:`detector.train`.
@@ -412,7 +443,10 @@ def train_hog_svm(
     Each sample is ``(image, boxes (K, 2) top-left (row, col), labels (K,) in {+1, −1, 0})``
     with an optional fourth ``truth`` mapping (``has_wire, theta_deg, lambda_px``); label 0 is
     left out. Frames with truth choose ``min_positives`` / ``min_inliers``. C and γ default to
-    2 and 1/36 (module docstring); ``grid_search`` tunes them by cross-validation.
+    2 and 1/36 (module docstring); ``grid_search`` tunes them by cross-validation over
+    :data:`detector.svm.GRID_C` × :data:`detector.svm.GRID_GAMMA` plus the given/default pair.
+    ``ransac_threshold_px`` None: AHSL's band, the stride s = round(0.75 m), or 2 s if that
+    is more accurate on the frames with truth (module docstring); a number fixes it.
     """
     rng = np.random.default_rng(rng)
     m = check_int("m", m, 4, 128)
@@ -449,29 +483,43 @@ def train_hog_svm(
         raise DetectorError("no training patches: pass samples with at least one box each")
     X, y = np.concatenate(feats), np.concatenate(labs)
     decision, summary = fit_svm(
-        X, y, C=DEFAULT_C if C is None and not grid_search else C,
-        gamma=base.gamma if gamma is None and not grid_search else gamma,
-        grid_search=grid_search, scaler="standard", rng=rng, balance_classes=True,
-    )  # fmt: skip
+        X,
+        y,
+        C=DEFAULT_C if C is None else C,
+        gamma=base.gamma if gamma is None else gamma,
+        grid_search=grid_search,
+        scaler="standard",
+        rng=rng,
+        balance_classes=True,
+    )  # with grid_search, this (C, γ) joins fit_svm's grid
+    s = float(stride(m))
+    bands = (s, 2.0 * s) if ransac_threshold_px is None else (float(ransac_threshold_px),)
     params = dataclasses.replace(
         base,
         C=float(summary["C"]),
         gamma=float(summary["gamma"]),
-        ransac_threshold_px=float(stride(m)),
+        ransac_threshold_px=bands[0],
         class_weight_pos=float(summary["class_weight_pos"]),
     )
     summary["n_images"] = len(feats)
     det = HogSvmDetector(decision, params, summary)
-    if prepared:
+    if not prepared:
+        return det
+    decided = [(det.patch_decisions(gray), truth) for gray, truth in prepared]
+    best = None
+    for band in bands:
+        trial = det.with_params(ransac_threshold_px=band)
         records = []
-        for gray, truth in prepared:
-            boxes, dec, shape = det.patch_decisions(gray)
-            d = det._from_decisions(boxes, dec, shape, loose=True)
+        for (boxes, dec, shape), truth in decided:
+            d = trial._from_decisions(boxes, dec, shape, loose=True)
             ok = d.found and is_correct(True, d.theta_deg, d.lambda_px, {**truth, "has_wire": 1})
             records.append({"n_positives": d.n_positives, "n_inliers": d.n_inliers,
                             "fit_ok": ok, "has_wire": bool(int(truth["has_wire"]))})  # fmt: skip
         a, b, acc = choose_thresholds(records)
-        det = det.with_params(min_positives=a, min_inliers=b)
-        det.training.update(threshold_frames=len(prepared), threshold_train_accuracy=acc,
-                            min_positives=a, min_inliers=b)  # fmt: skip
+        if best is None or acc > best[0]:  # ties keep the narrower band (AHSL's)
+            best = (acc, band, a, b)
+    acc, band, a, b = best
+    det = det.with_params(ransac_threshold_px=band, min_positives=a, min_inliers=b)
+    det.training.update(threshold_frames=len(prepared), threshold_train_accuracy=acc,
+                        ransac_threshold_px=band, min_positives=a, min_inliers=b)  # fmt: skip
     return det

@@ -1,0 +1,305 @@
+"""``wiregrasp reproduce``: the paper's Table II, Figure 13 and Table III on synthetic A and B.
+
+One command generates (or reuses, when complete) the training and test sets, trains what needs
+training, evaluates every configuration on the same test frames and writes into DIR:
+
+- ``table2.md``: no filter, fixed c = 0.9 and the adaptive filter at β = 0.5 (Table II);
+- ``figure13.csv``, ``figure13.png``: accuracy against β = 0, 0.05, ..., 1 (Figure 13);
+- ``table3.md``, ``figure14.png``: hough, hog-svm, lbp-fcm, rangefinder and AHSL at β = 0.2,
+  with milliseconds per frame (Table III, Figure 14);
+- ``report.md``: each figure beside the paper's and, for each of the paper's findings, whether
+  the synthetic sets agree (with the binomial uncertainty that decides it);
+- ``results.json``: every number above.
+
+Protocol (where the paper is silent, chosen here): one classifier per configuration, trained on
+patches of both training sets (as the paper trains one SVM for A and B); (C, γ) grid-searched
+once, for AHSL at β = 0.2 (the paper reports its grid search there), and kept for every other
+β and filter; the no-wire thresholds are chosen on the training frames of each configuration.
+Nothing is tuned to the paper's numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+__all__ = ["run", "PAPER", "BETAS", "sizes"]
+
+BETAS = tuple(round(0.05 * k, 2) for k in range(21))
+TRAIN_SEED, TEST_SEED = 100, 900
+PAPER = {
+    "table2": {"A": {"off": 0.311, "fixed": 0.322, "adaptive": 0.560},
+               "B": {"off": 0.352, "fixed": 0.381, "adaptive": 0.623}},
+    "table3": {"A": {"hough": 0.332, "hog-svm": 0.601, "lbp-fcm": 0.652, "rangefinder": 0.563,
+                     "ahsl": 0.808},
+               "B": {"hough": 0.350, "hog-svm": 0.651, "lbp-fcm": 0.722, "rangefinder": 0.570,
+                     "ahsl": 0.853}},
+    # Figure 13 is a plot; the text gives its peak near β = 0.2, about 0.69 at β = 0 and
+    # about 0.2 at β = 1.
+    "figure13": {"best_beta": 0.2, "beta0": 0.69, "beta1": 0.20},
+}
+FILTERS = ("off", "fixed", "adaptive")
+BASELINES = ("hough", "hog-svm", "lbp-fcm", "rangefinder")
+
+
+def sizes(quick: bool) -> dict:
+    return ({"train": 60, "test": 40, "per_image": 2} if quick
+            else {"train": 350, "test": 500, "per_image": 2})
+
+
+def _wilson_halfwidth(p: float, n: int) -> float:
+    """Half-width of the 95% Wilson interval of a proportion p over n trials."""
+    if n == 0:
+        return float("nan")
+    z = 1.96
+    denom = 1 + z * z / n
+    return z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+
+
+def _evaluate(method: str, det, ds, progress: bool, label: str) -> dict:
+    import detector
+    from controller.methods import frame_inputs
+
+    frames = tqdm(frame_inputs(method, ds), total=len(ds), desc=label, unit="frame",
+                  disable=not progress, leave=False)
+    return detector.evaluate(det.detect, frames, method=method)
+
+
+def run(out: str | Path, quick: bool = False, workers: int = 2, progress: bool = True) -> dict:
+    import detector
+    from controller.methods import make_detector
+    from controller.training import training_samples
+    from sim.dataset import open_dataset
+    from sim.generate import generate
+
+    t_start = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    n = sizes(quick)
+    data = {}
+    for role, seed, count in (("train", TRAIN_SEED, n["train"]), ("test", TEST_SEED, n["test"])):
+        for s in ("A", "B"):
+            d = out / "data" / f"{role}_{s}"
+            generate(s, count, seed, d, workers=workers, progress=progress)
+            data[role, s] = open_dataset(d)
+    rng = np.random.default_rng(0)
+    samples = training_samples([data["train", "A"], data["train", "B"]], 12, n["per_image"],
+                               rng, progress=progress)
+    results: dict = {"sizes": n, "table2": {}, "figure13": {}, "table3": {}}
+
+    def train_ahsl(beta, filt, grid=False, C=None, gamma=None):
+        return detector.train(samples, beta=beta, filter=filt, per_image=n["per_image"],
+                              grid_search=grid, C=C, gamma=gamma, scaler="balanced",
+                              rng=np.random.default_rng(0))
+
+    def eval_both(method, det, label):
+        return {s: _evaluate(method, det, data["test", s], progress, f"{label} {s}")
+                for s in ("A", "B")}
+
+    # Table III's AHSL first: its grid search fixes (C, γ) for every other configuration.
+    ahsl = train_ahsl(0.2, "adaptive", grid=True)
+    C, gamma = ahsl.params.C, ahsl.params.gamma
+    results["svm"] = {"C": C, "gamma": gamma, "grid_search_at_beta": 0.2}
+    configs = [("table2", f, 0.5) for f in FILTERS] + [("figure13", "adaptive", b) for b in BETAS]
+    for table, filt, beta in tqdm(configs, desc="configurations", disable=not progress):
+        det = train_ahsl(beta, filt, C=C, gamma=gamma)
+        res = eval_both("ahsl", det, f"beta={beta} {filt}")
+        key = filt if table == "table2" else f"{beta:.2f}"
+        results[table][key] = {s: _summary(r) for s, r in res.items()}
+    res = eval_both("ahsl", ahsl, "ahsl")
+    results["table3"]["ahsl"] = {s: _summary(r) for s, r in res.items()}
+    for method in BASELINES:
+        det = _baseline(method, samples, data, make_detector)
+        res = eval_both(method, det, method)
+        results["table3"][method] = {s: _summary(r) for s, r in res.items()}
+    results["wall_s"] = time.perf_counter() - t_start
+    _write(out, results, quick)
+    return results
+
+
+def _baseline(method, samples, data, make_detector):
+    if method == "rangefinder":
+        return make_detector(method, dataset=data["test", "A"])
+    if method == "hog-svm":
+        from controller.training import subsample
+        from detector.baselines import train_hog_svm
+
+        rng = np.random.default_rng(0)
+        return train_hog_svm(subsample(samples, 2, rng), grid_search=True, rng=rng)
+    from detector.baselines import make_baseline
+
+    return make_baseline(method)
+
+
+def _summary(res: dict) -> dict:
+    keep = ("n", "correct", "accuracy", "ms_per_frame", "misses", "wrong_line", "false_alarms",
+            "mean_abs_dtheta_deg", "mean_abs_dlambda_px", "by_light_bucket")
+    return {k: res[k] for k in keep if k in res}
+
+
+# ---------------------------------------------------------------------------------- output
+def _pct(x: float) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.1f}"
+
+
+def _write(out: Path, r: dict, quick: bool) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n_test = r["sizes"]["test"]
+    t2 = r["table2"]
+    lines = ["# Table II: the homomorphic filter (β = 0.5)", "",
+             f"Accuracy (%) on synthetic test sets of {n_test} frames each; the paper's in "
+             "brackets.", "",
+             "| set | no filter | fixed c = 0.9 | adaptive |", "|---|---|---|---|"]
+    for s in ("A", "B"):
+        cells = [f"{_pct(t2[f][s]['accuracy'])} ({_pct(PAPER['table2'][s][f])})"
+                 for f in FILTERS]
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    (out / "table2.md").write_text("\n".join(lines) + "\n")
+
+    f13 = r["figure13"]
+    rows = ["beta,accuracy_A,accuracy_B"]
+    for b in BETAS:
+        k = f"{b:.2f}"
+        rows.append(f"{k},{f13[k]['A']['accuracy']:.4f},{f13[k]['B']['accuracy']:.4f}")
+    (out / "figure13.csv").write_text("\n".join(rows) + "\n")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for s, mk in (("A", "o-"), ("B", "s-")):
+        ax.plot(BETAS, [f13[f"{b:.2f}"][s]["accuracy"] for b in BETAS], mk, label=f"set {s}")
+    ax.axvline(PAPER["figure13"]["best_beta"], color="grey", ls=":", label="paper's best β")
+    ax.set_xlabel("mixing coefficient β")
+    ax.set_ylabel("accuracy")
+    ax.set_title(f"Figure 13 on synthetic sets ({n_test} test frames each)")
+    ax.set_ylim(0, 1)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "figure13.png", dpi=120)
+    plt.close(fig)
+
+    t3 = r["table3"]
+    order = list(BASELINES) + ["ahsl"]
+    names = {"hough": "Hough transformation (Cong and Wei 2011)",
+             "hog-svm": "HOG + SVM (Song et al. 2014)", "lbp-fcm": "LBP + FCM (Wenming 2014)",
+             "rangefinder": "Range sensors (after SunSin and JangMyung 2008)",
+             "ahsl": "AHSL (β = 0.2)"}
+    lines = ["# Table III: comparison with other methods", "",
+             f"Accuracy (%) on synthetic test sets of {n_test} frames each, the paper's in "
+             "brackets, and milliseconds per frame (mean over both sets, this machine).", "",
+             "| method | A | B | ms/frame |", "|---|---|---|---|"]
+    for mth in order:
+        a, b = t3[mth]["A"], t3[mth]["B"]
+        ms = (a["ms_per_frame"] + b["ms_per_frame"]) / 2
+        lines.append(f"| {names[mth]} | {_pct(a['accuracy'])} ({_pct(PAPER['table3']['A'][mth])})"
+                     f" | {_pct(b['accuracy'])} ({_pct(PAPER['table3']['B'][mth])}) | {ms:.2f} |")
+    (out / "table3.md").write_text("\n".join(lines) + "\n")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    x = np.arange(len(order))
+    for k, s in enumerate(("A", "B")):
+        ax.bar(x + (k - 0.5) * 0.38, [t3[m][s]["accuracy"] for m in order], 0.38,
+               label=f"synthetic {s}")
+        ax.plot(x + (k - 0.5) * 0.38, [PAPER["table3"][s][m] for m in order], "k_", ms=14,
+                mew=2, label="paper" if k == 0 else None)
+    ax.set_xticks(x, order)
+    ax.set_ylabel("accuracy")
+    ax.set_ylim(0, 1)
+    ax.set_title("Figure 14 on synthetic sets (bars) and the paper's values (dashes)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "figure14.png", dpi=120)
+    plt.close(fig)
+
+    (out / "report.md").write_text(_report(r, quick))
+    (out / "results.json").write_text(json.dumps(r, indent=2, default=float) + "\n")
+
+
+def _report(r: dict, quick: bool) -> str:
+    n = r["sizes"]["test"]
+    t2, f13, t3 = r["table2"], r["figure13"], r["table3"]
+    hw = lambda p: _wilson_halfwidth(p, n)  # noqa: E731
+    out = ["# wiregrasp reproduce: the paper's experiments on synthetic sets A and B", ""]
+    if quick:
+        out += ["**Quick run** (small sets): the figures below are noisy; run without --quick "
+                "for the full-size report.", ""]
+    out += [f"Test sets: {n} frames each of A (older wire) and B (newer wire), seed "
+            f"{TEST_SEED}; training sets {r['sizes']['train']} frames each, seed {TRAIN_SEED}. "
+            f"SVM (C, γ) = ({r['svm']['C']:g}, {r['svm']['gamma']:g}) from a grid search at "
+            f"β = 0.2 (the paper: (2.0, 45.2) on its own feature scaling). Wall time "
+            f"{r['wall_s'] / 60:.1f} min.", "",
+            "95% binomial (Wilson) half-widths at this size: about "
+            f"±{100 * hw(0.5):.1f} points near 50%, ±{100 * hw(0.2):.1f} near 20%.", ""]
+    out += ["## Table II (β = 0.5)", "", "| set | no filter | fixed | adaptive |",
+            "|---|---|---|---|"]
+    for s in ("A", "B"):
+        out.append(f"| {s} ours | " + " | ".join(_pct(t2[f][s]["accuracy"]) for f in FILTERS)
+                   + " |")
+        out.append(f"| {s} paper | " + " | ".join(_pct(PAPER["table2"][s][f]) for f in FILTERS)
+                   + " |")
+    mean = {b: (f13[f"{b:.2f}"]["A"]["accuracy"] + f13[f"{b:.2f}"]["B"]["accuracy"]) / 2
+            for b in BETAS}
+    best = max(BETAS, key=lambda b: (mean[b], -abs(b - 0.2)))
+    out += ["", "## Figure 13", "",
+            f"Best β (mean of A and B): **{best:.2f}** at {_pct(mean[best])}% "
+            f"(the paper: near 0.2). β = 0: A {_pct(f13['0.00']['A']['accuracy'])}%, "
+            f"B {_pct(f13['0.00']['B']['accuracy'])}% (paper about 69%); β = 1: "
+            f"A {_pct(f13['1.00']['A']['accuracy'])}%, B {_pct(f13['1.00']['B']['accuracy'])}% "
+            "(paper about 20%). Curve: figure13.png, numbers: figure13.csv.", "",
+            "## Table III", "", "| method | A ours | A paper | B ours | B paper |",
+            "|---|---|---|---|---|"]
+    order = list(BASELINES) + ["ahsl"]
+    for m in order:
+        out.append(f"| {m} | {_pct(t3[m]['A']['accuracy'])} | "
+                   f"{_pct(PAPER['table3']['A'][m])} | {_pct(t3[m]['B']['accuracy'])} | "
+                   f"{_pct(PAPER['table3']['B'][m])} |")
+    out += ["", "## The paper's findings, checked", ""]
+
+    def verdict(ok: bool) -> str:
+        return "**agrees**" if ok else "**does not agree**"
+
+    for s in ("A", "B"):
+        a = [t2[f][s]["accuracy"] for f in FILTERS]
+        ordered = a[2] > a[1] > a[0]
+        sig = (a[2] - a[1]) > 2 * hw(a[2]) and (a[1] - a[0]) > 2 * hw(a[1])
+        caveat = ("" if sig or not ordered else "; the gaps are within the binomial "
+                  "uncertainty, so the order is not established at this size")
+        out.append(f"- Adaptive filter better than fixed better than none, set {s}: "
+                   f"{verdict(ordered)} (none {_pct(a[0])}%, fixed {_pct(a[1])}%, adaptive "
+                   f"{_pct(a[2])}%){caveat}. "
+                   + ("" if ordered else "A likely cause (not proven here): LBP codes are "
+                      "invariant to monotonic intensity changes, so compensating smooth "
+                      "illumination changes them little, and the filter's per-image stretch "
+                      "moves R, U and E as much as it helps them."))
+    near = abs(best - 0.2) <= 0.1
+    out.append(f"- The best β near 0.2: {verdict(near)} (best {best:.2f}; mean accuracy "
+               f"{_pct(mean[best])}% against {_pct(mean[0.2])}% at 0.2)."
+               + ("" if near else " The best weight is a property of the data: on these "
+                  "frames the global features carry " + ("more" if best > 0.2 else "less")
+                  + " of the discrimination than on the paper's photographs."))
+    for s in ("A", "B"):
+        ahead = all(t3["ahsl"][s]["accuracy"] > t3[m][s]["accuracy"] for m in BASELINES)
+        beaten = [m for m in BASELINES if t3[m][s]["accuracy"] >= t3["ahsl"][s]["accuracy"]]
+        out.append(f"- AHSL ahead of every baseline, set {s}: {verdict(ahead)}"
+                   + (f" ({', '.join(beaten)} at or above AHSL's "
+                      f"{_pct(t3['ahsl'][s]['accuracy'])}%)." if beaten else "."))
+    b_easier = t3["ahsl"]["B"]["accuracy"] > t3["ahsl"]["A"]["accuracy"]
+    curve = sum(f13[f"{b:.2f}"]["B"]["accuracy"] > f13[f"{b:.2f}"]["A"]["accuracy"]
+                for b in BETAS)
+    out.append(f"- B easier than A: {verdict(b_easier)} (AHSL {_pct(t3['ahsl']['A']['accuracy'])}"
+               f"% on A, {_pct(t3['ahsl']['B']['accuracy'])}% on B; B ahead at {curve} of 21 "
+               "values of β)."
+               + (" Set A's dark, weathered strands show less of the helical texture the "
+                  "features rely on, as the paper explains for its older wire." if b_easier
+                  else ""))
+    out += ["", "Failure counts of AHSL (β = 0.2) on A / B: misses "
+            f"{t3['ahsl']['A'].get('misses')} / {t3['ahsl']['B'].get('misses')}, wrong line "
+            f"{t3['ahsl']['A'].get('wrong_line')} / {t3['ahsl']['B'].get('wrong_line')}, "
+            f"false alarms {t3['ahsl']['A'].get('false_alarms')} / "
+            f"{t3['ahsl']['B'].get('false_alarms')}.", ""]
+    return "\n".join(out) + "\n"
