@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-__all__ = ["run", "PAPER", "BETAS", "sizes"]
+__all__ = ["run", "write_reports", "PAPER", "BETAS", "sizes"]
 
 BETAS = tuple(round(0.05 * k, 2) for k in range(21))
 TRAIN_SEED, TEST_SEED = 100, 900
@@ -145,6 +145,12 @@ def _summary(res: dict) -> dict:
 # ---------------------------------------------------------------------------------- output
 def _pct(x: float) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.1f}"
+
+
+def write_reports(out: str | Path, quick: bool = False) -> None:
+    """Rewrite the tables, figures and report of DIR from its results.json."""
+    out = Path(out)
+    _write(out, json.loads((out / "results.json").read_text()), quick)
 
 
 def _write(out: Path, r: dict, quick: bool) -> None:
@@ -285,9 +291,19 @@ def _report(r: dict, quick: bool) -> str:
     for s in ("A", "B"):
         ahead = all(t3["ahsl"][s]["accuracy"] > t3[m][s]["accuracy"] for m in BASELINES)
         beaten = [m for m in BASELINES if t3[m][s]["accuracy"] >= t3["ahsl"][s]["accuracy"]]
+        why = ""
+        if beaten:
+            a = t3["ahsl"][s]
+            why = (f" AHSL's failures here are mostly lines fitted to false-positive patches "
+                   f"({a.get('wrong_line')} wrong lines and {a.get('misses')} misses of "
+                   f"{a['n']} frames): its texture features fire on edges and on the gripper's "
+                   "own parts."
+                   + (" The Hough method looks for exactly what a synthetic wire always shows, "
+                      "two long straight parallel silhouette edges." if "hough" in beaten
+                      else ""))
         out.append(f"- AHSL ahead of every baseline, set {s}: {verdict(ahead)}"
                    + (f" ({', '.join(beaten)} at or above AHSL's "
-                      f"{_pct(t3['ahsl'][s]['accuracy'])}%)." if beaten else "."))
+                      f"{_pct(t3['ahsl'][s]['accuracy'])}%)." if beaten else ".") + why)
     b_easier = t3["ahsl"]["B"]["accuracy"] > t3["ahsl"]["A"]["accuracy"]
     curve = sum(f13[f"{b:.2f}"]["B"]["accuracy"] > f13[f"{b:.2f}"]["A"]["accuracy"]
                 for b in BETAS)
