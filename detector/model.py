@@ -55,15 +55,21 @@ def save_model_file(path, arrays: dict, metadata: dict) -> Path:
     return path
 
 
-def load_model_file(path) -> tuple[dict, dict]:
-    """(arrays, metadata) from a model file, validated; DetectorError naming the file."""
+def load_model_file(path, method: str = "ahsl",
+                    param_keys: tuple[str, ...] = PARAM_KEYS) -> tuple[dict, dict]:
+    """(arrays as float64, metadata) from a model file of ``method``, validated.
+
+    Any problem raises DetectorError naming the file: missing, not an npz, missing arrays or
+    metadata, another format, version or method, incomplete ``param_keys``, inconsistent or
+    non-finite arrays.
+    """
     path = Path(path)
     if not path.is_file():
         raise DetectorError(
-            f"model file {path} does not exist; train one with `wiregrasp train --data DIR "
-            "--out MODEL` or pass an existing --model"
+            f"model file {path} does not exist; train one with `wiregrasp train --method "
+            f"{method} --data DIR --out MODEL` or pass an existing --model"
         )
-    bad = f"model file {path} is not a wiregrasp detector model"
+    bad = f"model file {path} is not a wiregrasp {method} model"
     try:
         with open(path, "rb") as fh:
             z = np.load(fh, allow_pickle=False)
@@ -73,7 +79,7 @@ def load_model_file(path) -> tuple[dict, dict]:
                 missing = [k for k in (*ARRAY_KEYS, "metadata") if k not in z.files]
                 if missing:
                     raise DetectorError(f"{bad} (missing {', '.join(missing)}); retrain it")
-                arrays = {k: np.array(z[k]) for k in ARRAY_KEYS}
+                arrays = {k: np.array(z[k], dtype=np.float64) for k in ARRAY_KEYS}
                 meta = json.loads(str(z["metadata"][()]))
     except DetectorError:
         raise
@@ -88,10 +94,13 @@ def load_model_file(path) -> tuple[dict, dict]:
             f"model file {path} has format version {meta.get('format_version')!r}; this code "
             f"reads version {FORMAT_VERSION}: retrain it with `wiregrasp train`"
         )
-    if meta.get("method") != "ahsl":
-        raise DetectorError(f"model file {path} is for method {meta.get('method')!r}, not 'ahsl'")
+    if meta.get("method") != method:
+        raise DetectorError(
+            f"model file {path} is for method {meta.get('method')!r}, not {method!r}; pass "
+            f"--method {meta.get('method')} or a {method} model"
+        )
     params = meta.get("params")
-    if not isinstance(params, dict) or any(k not in params for k in PARAM_KEYS):
+    if not isinstance(params, dict) or any(k not in params for k in param_keys):
         raise DetectorError(f"{bad} (metadata params incomplete); retrain it")
     sv, dc = arrays["support_vectors"], arrays["dual_coef"]
     d = sv.shape[1] if sv.ndim == 2 else -1

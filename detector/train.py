@@ -30,7 +30,10 @@ from .metrics import is_correct
 from .patches import check_boxes, stride
 from .svm import fit_svm
 
-__all__ = ["train", "sample_boxes", "choose_thresholds", "THRESHOLD_CANDIDATES"]
+__all__ = [
+    "train", "sample_boxes", "choose_thresholds", "iter_samples", "initial_subset",
+    "THRESHOLD_CANDIDATES",
+]
 
 THRESHOLD_CANDIDATES = tuple(range(2, 61))
 
@@ -139,32 +142,13 @@ def train(
     base = Params(filter=filter, beta=float(beta), m=m, P=P, R=float(R))
     pools, prepared = [], []
     n_images = 0
-    for k, sample in enumerate(samples):
-        if not isinstance(sample, tuple | list) or len(sample) not in (3, 4):
-            raise DetectorError(
-                f"sample {k} must be (image, boxes, labels) or (image, boxes, labels, truth)"
-            )
-        image, boxes, labels = sample[:3]
-        truth = sample[3] if len(sample) == 4 else None
-        gray = as_gray_uint8(image, name=f"sample {k} image", min_side=m)
-        boxes = check_boxes(boxes, gray.shape, m)
-        labels = np.asarray(labels).reshape(-1).astype(np.int64)
-        if labels.shape[0] != boxes.shape[0]:
-            raise DetectorError(f"sample {k}: {len(boxes)} boxes but {labels.shape[0]} labels")
-        keep = labels != 0
-        boxes, labels = boxes[keep], labels[keep]
+    for gray, boxes, labels, truth in iter_samples(samples, m):
         filt, _ = _homomorphic(gray, filter)
         codes = _lbp_codes(filt, P, float(R))
         n_images += 1
         if len(boxes):
             pools.append((patch_features(filt, codes, boxes, m, P, float(beta)), labels))
         if truth is not None:
-            if not isinstance(truth, Mapping) or any(
-                key not in truth for key in ("has_wire", "theta_deg", "lambda_px")
-            ):
-                raise DetectorError(
-                    f"sample {k}: truth must be a mapping with has_wire, theta_deg, lambda_px"
-                )
             prepared.append((gray, truth))
     if not pools:
         raise DetectorError("no training patches: pass samples with at least one box each")
@@ -231,6 +215,31 @@ def train(
             min_inliers=b,
         )
     return det
+
+
+def iter_samples(samples: Iterable, m: int):
+    """Validated training samples: ``(grey uint8 image, boxes, labels, truth or None)`` with
+    the boxes labelled 0 (ambiguous) left out; DetectorError names the bad sample."""
+    for k, sample in enumerate(samples):
+        if not isinstance(sample, tuple | list) or len(sample) not in (3, 4):
+            raise DetectorError(
+                f"sample {k} must be (image, boxes, labels) or (image, boxes, labels, truth)"
+            )
+        image, boxes, labels = sample[:3]
+        truth = sample[3] if len(sample) == 4 else None
+        gray = as_gray_uint8(image, name=f"sample {k} image", min_side=m)
+        boxes = check_boxes(boxes, gray.shape, m)
+        labels = np.asarray(labels).reshape(-1).astype(np.int64)
+        if labels.shape[0] != boxes.shape[0]:
+            raise DetectorError(f"sample {k}: {len(boxes)} boxes but {labels.shape[0]} labels")
+        if truth is not None and (not isinstance(truth, Mapping) or any(
+            key not in truth for key in ("has_wire", "theta_deg", "lambda_px")
+        )):
+            raise DetectorError(
+                f"sample {k}: truth must be a mapping with has_wire, theta_deg, lambda_px"
+            )
+        keep = labels != 0
+        yield gray, boxes[keep], labels[keep], truth
 
 
 def initial_subset(labels: np.ndarray, per_image: int, rng: np.random.Generator) -> np.ndarray:

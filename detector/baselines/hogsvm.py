@@ -43,10 +43,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import math
-import zipfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,10 +54,10 @@ from .._validate import DetectorError, as_gray_uint8, check_int
 from ..core import Detection
 from ..line import fit_line, line_endpoints, theta_lambda_from_line
 from ..metrics import is_correct
-from ..model import ARRAY_KEYS, FORMAT, FORMAT_VERSION, save_model_file
+from ..model import load_model_file, save_model_file
 from ..patches import box_centres_uv, check_boxes, grid_boxes, patch_index, stride
 from ..svm import RBFDecision, fit_svm
-from ..train import choose_thresholds
+from ..train import choose_thresholds, iter_samples
 
 __all__ = [
     "METHOD",
@@ -358,42 +356,8 @@ class HogSvmDetector:
 
 def load_hog_svm(path) -> HogSvmDetector:
     """Load a model written by :meth:`HogSvmDetector.save`; DetectorError naming the file."""
-    path = Path(path)
-    if not path.is_file():
-        raise DetectorError(
-            f"model file {path} does not exist; train one with `wiregrasp train --method "
-            "hog-svm --data DIR --out MODEL` or pass an existing --model"
-        )
-    bad = f"model file {path} is not a wiregrasp hog-svm model"
-    try:
-        with open(path, "rb") as fh:
-            z = np.load(fh, allow_pickle=False)
-            if not hasattr(z, "files"):
-                raise DetectorError(f"{bad} (a bare .npy array, not an .npz archive)")
-            with z:
-                missing = [k for k in (*ARRAY_KEYS, "metadata") if k not in z.files]
-                if missing:
-                    raise DetectorError(f"{bad} (missing {', '.join(missing)}); retrain it")
-                arrays = {k: np.array(z[k], dtype=np.float64) for k in ARRAY_KEYS}
-                meta = json.loads(str(z["metadata"][()]))
-    except DetectorError:
-        raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, TypeError) as exc:
-        raise DetectorError(
-            f"{bad} or is corrupt ({type(exc).__name__}: {exc}); retrain it"
-        ) from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise DetectorError(f"{bad} (metadata format is not {FORMAT!r})")
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise DetectorError(
-            f"model file {path} has format version {meta.get('format_version')!r}; this code "
-            f"reads version {FORMAT_VERSION}: retrain it"
-        )
-    if meta.get("method") != METHOD:
-        raise DetectorError(
-            f"model file {path} is for method {meta.get('method')!r}, not {METHOD!r}; pass "
-            f"--method {meta.get('method')} or a hog-svm model"
-        )
+    arrays, meta = load_model_file(path, method=METHOD,
+                                   param_keys=tuple(HogSvmParams.__dataclass_fields__))
     raw = meta.get("params")
     try:
         params = HogSvmParams(**{k: raw[k] for k in HogSvmParams.__dataclass_fields__})
@@ -452,32 +416,14 @@ def train_hog_svm(
     m = check_int("m", m, 4, 128)
     base = HogSvmParams(m=m, pixels_per_cell=max(1, m // 2))
     feats, labs, prepared = [], [], []
-    for k, sample in enumerate(samples):
-        if not isinstance(sample, tuple | list) or len(sample) not in (3, 4):
-            raise DetectorError(
-                f"sample {k} must be (image, boxes, labels) or (image, boxes, labels, truth)"
-            )
-        image, boxes, labels = sample[:3]
-        truth = sample[3] if len(sample) == 4 else None
-        gray = as_gray_uint8(image, name=f"sample {k} image", min_side=m)
-        boxes = check_boxes(boxes, gray.shape, m)
-        labels = np.asarray(labels).reshape(-1).astype(np.int64)
-        if labels.shape[0] != boxes.shape[0]:
-            raise DetectorError(f"sample {k}: {len(boxes)} boxes but {labels.shape[0]} labels")
-        keep = labels != 0
-        if keep.any():
+    for gray, boxes, labels, truth in iter_samples(samples, m):
+        if len(boxes):
             mags, bins = _gradient_maps(gray, base.orientations)
-            feats.append(_hog_from_maps(mags, bins, gray.shape, boxes[keep], m,
+            feats.append(_hog_from_maps(mags, bins, gray.shape, boxes, m,
                                         base.orientations, base.pixels_per_cell,
                                         base.cells_per_block))  # fmt: skip
-            labs.append(labels[keep])
+            labs.append(labels)
         if truth is not None:
-            if not isinstance(truth, Mapping) or any(
-                key not in truth for key in ("has_wire", "theta_deg", "lambda_px")
-            ):
-                raise DetectorError(
-                    f"sample {k}: truth must be a mapping with has_wire, theta_deg, lambda_px"
-                )
             prepared.append((gray, truth))
     if not feats:
         raise DetectorError("no training patches: pass samples with at least one box each")
