@@ -158,14 +158,25 @@ class FrameMaker:
             q[adr] = np.clip(q[adr] + dq * min(1.0, span / 2), lo, hi)
         return q
 
-    def _pose_scene(self, cfg: FrameConfig) -> None:
-        """Apply ``cfg`` to the model and put the camera where it asks."""
-        sc, m, d = self.scene, self.scene.model, self.scene.data
+    def apply_world(self, cfg: FrameConfig) -> None:
+        """Light, materials, the wire's texture and every body but the arm, from ``cfg``."""
+        sc, m = self.scene, self.scene.model
         sc.apply_world(cfg)
         h, w = self._tex_shape
         tex = wire_texture(cfg, w, h, sc.options.wire_variants[cfg.wire_variant].n_strands)
         m.tex_data[self._tex_adr:self._tex_adr + tex.size] = tex.ravel()
         self.renderer.upload_texture(sc.wire_tex_id)
+
+    def render_camera(self, cfg: FrameConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The camera's image of the current state: ``(image, geom ids, T_world_camera_cv)``."""
+        rgb, seg = self.renderer.render(self.scene.data)
+        T = self.camera_pose_cv()
+        return self._camera_image(cfg, rgb, seg, T)[0], seg, T
+
+    def _pose_scene(self, cfg: FrameConfig) -> None:
+        """Apply ``cfg`` to the model and put the camera where it asks."""
+        sc, m, d = self.scene, self.scene.model, self.scene.data
+        self.apply_world(cfg)
         T_cv = camera_pose_for(cfg, sc.intrinsics, sc.wire_radius_m)
         T_mj = T_cv.copy()
         T_mj[:3, :3] = mujoco_to_cv(T_cv[:3, :3])  # the same flip converts both ways

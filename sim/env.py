@@ -1,0 +1,274 @@
+"""``wiregrasp/GroundWireGrasp-v0``: the arm re-grasps the ground wire, as a Gymnasium env.
+
+A thin shell over :class:`sim.frames.FrameMaker`'s scene (the same scene, light, surfaces and
+sensor model as data sets A and B): each episode draws a :class:`~sim.config.FrameConfig` from
+``self.np_random`` (lighting, wire age, obstacles, distractors, sensor) and the arm's start
+relative to the wire (camera 120 to 300 mm below it, lateral ±80 mm, angle ±35 degrees; in one
+episode in ten the wire starts out of view, 150 to 250 mm to the side).
+
+- Physics at 500 Hz, camera and control at 20 Hz (25 physics steps per ``step``).
+- Action: joint-velocity targets, one per actuated joint in actuator order, normalised to
+  [-1, 1] as fractions of the joint velocity limits of ``assets/robot/arm.xml``
+  (``velocity_limit``, rad/s; :meth:`GroundWireGraspEnv.action_from_velocity` converts); they
+  are integrated into the position actuators' references, kept inside the joint ranges.
+- Observation (Dict): ``image`` (240, 320, 3) uint8, as the camera saw it; ``qpos`` and ``qvel``
+  of the actuated joints (velocities clipped to 3 x their limits); ``range`` the gripper's
+  rangefinders (m, -1 where nothing is hit, clipped at 50 m).
+- ``info``: the oracle's ``theta_deg``, ``lambda_px`` and ``has_wire`` (CONVENTIONS §1),
+  ``depth_m``, ``width_px``, the reward terms, the grasp checks, ``set`` and the episode's
+  randomised parameters (at reset).
+- Reward: ``-|λ|/160 - |θ|/90`` (alignment) ``- |d - d*|/0.3`` (approach to the seated distance
+  d* of the camera from the wire axis) ``+ 10`` once the grasp holds; terms in ``info``.
+- Terminates when the grasp holds (clamp closed on the wire, wire seated: its axis within 3 mm
+  and 3 degrees of the groove's, contact on both jaws, for 0.5 s) or the arm touches an
+  obstacle; truncates after 20 s of simulated time.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from .config import SETS, GenerationOptions
+from .frames import MIN_VISIBLE_PX, FrameMaker
+from .labels import NO_WIRE_LAMBDA, mujoco_to_cv, wire_line_label
+from .scene import ARM_PREFIX, WIRE_HEIGHT_M
+
+__all__ = ["GroundWireGraspEnv", "CONTROL_HZ", "PHYSICS_HZ", "EPISODE_S", "SEATED_DEPTH_M"]
+
+CONTROL_HZ = 20
+PHYSICS_HZ = 500
+EPISODE_S = 20.0
+HOLD_S = 0.5
+SEAT_TOL_M = 0.003
+SEAT_TOL_DEG = 3.0
+SUCCESS_BONUS = 10.0
+QVEL_BOUND = 3.0  # observed joint velocities are clipped to 3 x the velocity limits
+RANGE_MAX_M = 50.0  # observed ranges are clipped here (the ground is 10 m away)
+
+
+class GroundWireGraspEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_HZ}
+
+    def __init__(self, render_mode: str | None = None, wire_set: str | None = None,
+                 no_view_fraction: float = 0.1):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array'")
+        if wire_set not in (None, *SETS):
+            raise ValueError(f"wire_set must be None (either, per episode) or one of {SETS}")
+        self.render_mode = render_mode
+        self.wire_set = wire_set
+        self.no_view_fraction = float(no_view_fraction)
+        self._maker = FrameMaker(GenerationOptions())
+        sc = self._maker.scene
+        m = sc.model
+        if round(1.0 / m.opt.timestep) != PHYSICS_HZ:
+            raise ValueError(f"the scene's timestep is {m.opt.timestep}; expected 1/{PHYSICS_HZ}")
+        self._substeps = PHYSICS_HZ // CONTROL_HZ
+        self._act_joint = m.actuator_trnid[:, 0].copy()
+        self._qadr = m.jnt_qposadr[self._act_joint]
+        self._vadr = m.jnt_dofadr[self._act_joint]
+        self._lo, self._hi = m.jnt_range[self._act_joint].T.copy()
+        self.velocity_limit = np.array([self._numeric(
+            "velocity_limit_" + m.joint(j).name.removeprefix(ARM_PREFIX))
+                                        for j in self._act_joint])
+        n = len(self._act_joint)
+        self.action_space = spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
+        n_range = len(sc.fan_sensors) + (sc.range_sensor is not None)
+        self.observation_space = spaces.Dict({
+            "image": spaces.Box(0, 255, (sc.intrinsics.height, sc.intrinsics.width, 3),
+                                dtype=np.uint8),
+            "qpos": spaces.Box(self._lo.astype(np.float32), self._hi.astype(np.float32),
+                               dtype=np.float32),
+            "qvel": spaces.Box(-(QVEL_BOUND * self.velocity_limit).astype(np.float32),
+                               (QVEL_BOUND * self.velocity_limit).astype(np.float32),
+                               dtype=np.float32),
+            "range": spaces.Box(-1.0, RANGE_MAX_M, (n_range,), dtype=np.float32),
+        })
+        name = lambda t, s: mujoco.mj_name2id(m, t, ARM_PREFIX + s)  # noqa: E731
+        self._clamp_joint = name(mujoco.mjtObj.mjOBJ_JOINT, "clamp")
+        self._groove_site = name(mujoco.mjtObj.mjOBJ_SITE, "groove_center")
+        geom_names = [m.geom(i).name for i in range(m.ngeom)]
+        self._wire_geom = geom_names.index("wire_collision")
+        self._groove_geoms = {i for i, g in enumerate(geom_names)
+                              if g.startswith(ARM_PREFIX + "groove_jaw_")}
+        self._clamp_geoms = {i for i, g in enumerate(geom_names)
+                             if g.startswith(ARM_PREFIX + "clamp_jaw_")}
+        arm_bodies = {b for b in range(m.nbody) if m.body(b).name.startswith(ARM_PREFIX)}
+        self._arm_geoms = {i for i in range(m.ngeom) if m.geom_bodyid[i] in arm_bodies}
+        self._obstacle_bodies = {sc.parkable["damper"], sc.parkable["clamp"],
+                                 sc.parkable["chassis"]}
+        self.seated_depth_m = self._seated_depth()
+        self._cfg = None
+        self._image = None
+
+    # ------------------------------------------------------------------ helpers
+    def _numeric(self, name: str) -> float:
+        m = self._maker.scene.model
+        i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, ARM_PREFIX + name)
+        if i < 0:
+            raise ValueError(f"the robot model has no numeric {name!r}")
+        return float(m.numeric_data[m.numeric_adr[i]])
+
+    def _seated_depth(self) -> float:
+        """Distance from the camera to the axis of a wire seated in the groove (d*)."""
+        sc = self._maker.scene
+        m, d = sc.model, sc.data
+        d.qpos[:] = sc.home_qpos
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_camlight(m, d)
+        return float(np.linalg.norm(d.site_xpos[self._groove_site] - d.cam_xpos[sc.camera_id]))
+
+    def _start_pose(self, rng: np.random.Generator) -> np.ndarray:
+        """The camera's start pose (MuJoCo convention, 4x4): below the wire, looking up."""
+        below = rng.uniform(0.12, 0.30)
+        if rng.uniform() < self.no_view_fraction:
+            lateral = rng.uniform(0.15, 0.25) * rng.choice([-1.0, 1.0])
+        else:
+            lateral = rng.uniform(-0.08, 0.08)
+        angle = np.radians(rng.uniform(-35.0, 35.0))
+        along = np.array([np.cos(angle), np.sin(angle), 0.0])  # image "up" (camera +y)
+        z_cam = np.array([0.0, 0.0, -1.0])  # MuJoCo cameras look along -z: up
+        x_cam = np.cross(along, z_cam)
+        T = np.eye(4)
+        T[:3, :3] = np.stack([x_cam, along, z_cam], axis=1)
+        T[:3, 3] = [0.0, lateral, WIRE_HEIGHT_M - below]
+        return T
+
+    def _oracle(self, seg: np.ndarray, T: np.ndarray) -> dict:
+        sc = self._maker.scene
+        point, direction = sc.wire_axis_world()
+        lab = wire_line_label(T, point, direction, sc.wire_radius_m, sc.intrinsics)
+        visible = int(np.isin(seg, sc.wire_geom_ids).sum())
+        has = bool(lab.in_front and visible >= MIN_VISIBLE_PX and abs(lab.theta_deg) < 90)
+        return {
+            "has_wire": int(has),
+            "theta_deg": float(lab.theta_deg) if has else 0.0,
+            "lambda_px": float(lab.lambda_px) if has else NO_WIRE_LAMBDA,
+            "depth_m": float(lab.depth_m),
+            "width_px": float(lab.width_px) if has else 0.0,
+            "visible_wire_px": visible,
+        }
+
+    def _contacts(self) -> dict:
+        d = self._maker.scene.data
+        m = self._maker.scene.model
+        groove = clamp = obstacle = False
+        for k in range(d.ncon):
+            c = d.contact[k]
+            pair = {int(c.geom1), int(c.geom2)}
+            if self._wire_geom in pair:
+                groove |= bool(pair & self._groove_geoms)
+                clamp |= bool(pair & self._clamp_geoms)
+            if pair & self._arm_geoms and any(m.geom_bodyid[g] in self._obstacle_bodies
+                                             for g in pair):
+                obstacle = True
+        return {"groove_contact": groove, "clamp_contact": clamp, "obstacle_contact": obstacle}
+
+    def _seating(self) -> tuple[float, float]:
+        """(distance mm, angle deg) of the groove's axis from the wire's axis."""
+        sc = self._maker.scene
+        d = sc.data
+        p = d.site_xpos[self._groove_site]
+        ax = d.site_xmat[self._groove_site].reshape(3, 3)[:, 0]
+        point, direction = sc.wire_axis_world()
+        off = p - point
+        dist = np.linalg.norm(off - (off @ direction) * direction)
+        ang = np.degrees(np.arccos(np.clip(abs(ax @ direction), -1, 1)))
+        return 1000.0 * float(dist), float(ang)
+
+    def _observe(self) -> tuple[dict, dict]:
+        sc = self._maker.scene
+        d = sc.data
+        image, seg, T = self._maker.render_camera(self._cfg)
+        self._image = image
+        central, fan = sc.rangefinder_readings()
+        readings = np.concatenate([[central], fan]) if sc.range_sensor is not None else fan
+        obs = {
+            "image": image,
+            "qpos": np.clip(d.qpos[self._qadr], self._lo, self._hi).astype(np.float32),
+            "qvel": np.clip(d.qvel[self._vadr], -QVEL_BOUND * self.velocity_limit,
+                            QVEL_BOUND * self.velocity_limit).astype(np.float32),
+            "range": np.clip(readings, -1.0, RANGE_MAX_M).astype(np.float32),
+        }
+        return obs, self._oracle(seg, T)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        set_name = self.wire_set or SETS[int(rng.integers(len(SETS)))]
+        cfg = self._maker.sample(rng, set_name)
+        cfg.obstacle_x_m = float(np.sign(cfg.obstacle_x_m) * rng.uniform(0.25, 0.45))
+        cfg.look_x_m = 0.0
+        self._cfg = cfg
+        sc = self._maker.scene
+        m, d = sc.model, sc.data
+        self._maker.apply_world(cfg)
+        mujoco.mj_resetData(m, d)
+        sc.set_camera_pose(self._start_pose(rng), sc.home_qpos)
+        self._q_ref = d.qpos[self._qadr].copy()
+        d.ctrl[:] = self._q_ref
+        mujoco.mj_forward(m, d)
+        self._t = 0.0
+        self._held = 0.0
+        obs, oracle = self._observe()
+        info = {**oracle, "set": set_name, "config": cfg.row()}
+        return obs, info
+
+    def step(self, action):
+        if self._cfg is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != self._q_ref.shape or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be {self._q_ref.shape[0]} finite numbers in [-1, 1]")
+        a = np.clip(a, -1.0, 1.0) * self.velocity_limit
+        sc = self._maker.scene
+        m, d = sc.model, sc.data
+        dt = 1.0 / CONTROL_HZ
+        self._q_ref = np.clip(self._q_ref + a * dt, self._lo, self._hi)
+        d.ctrl[:] = self._q_ref
+        contacts = {"groove_contact": False, "clamp_contact": False, "obstacle_contact": False}
+        for _ in range(self._substeps):
+            mujoco.mj_step(m, d)
+            for k, v in self._contacts().items():
+                contacts[k] |= v
+        self._t += dt
+        obs, oracle = self._observe()
+        seat_mm, seat_deg = self._seating()
+        clamp_hi = m.jnt_range[self._clamp_joint][1]
+        closed = d.qpos[m.jnt_qposadr[self._clamp_joint]] > 0.5 * clamp_hi
+        grasping = (closed and contacts["groove_contact"] and contacts["clamp_contact"]
+                    and seat_mm <= 1000 * SEAT_TOL_M and seat_deg <= SEAT_TOL_DEG)
+        self._held = self._held + dt if grasping else 0.0
+        success = self._held >= HOLD_S - 1e-9
+        if oracle["has_wire"]:
+            align = -abs(oracle["lambda_px"]) / 160.0 - abs(oracle["theta_deg"]) / 90.0
+        else:
+            align = -2.0
+        approach = -abs(oracle["depth_m"] - self.seated_depth_m) / 0.3
+        terms = {"align": align, "approach": approach,
+                 "success": SUCCESS_BONUS if success else 0.0}
+        reward = float(sum(terms.values()))
+        terminated = bool(success or contacts["obstacle_contact"])
+        truncated = bool(not terminated and self._t >= EPISODE_S - 1e-9)
+        info = {**oracle, **contacts, "reward_terms": terms, "seat_mm": seat_mm,
+                "seat_deg": seat_deg, "clamp_closed": bool(closed), "holding_s": self._held,
+                "success": bool(success), "time_s": self._t}
+        return obs, reward, terminated, truncated, info
+
+    def action_from_velocity(self, qdot: np.ndarray) -> np.ndarray:
+        """The normalised action for joint velocities ``qdot`` (rad/s), clipped to the limits."""
+        return np.clip(np.asarray(qdot) / self.velocity_limit, -1, 1).astype(np.float32)
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return None if self._image is None else self._image.copy()
+        return None
+
+    def close(self):
+        if getattr(self, "_maker", None) is not None:
+            self._maker.close()
+            self._maker = None
