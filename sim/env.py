@@ -33,7 +33,7 @@ from gymnasium import spaces
 
 from .config import SETS, GenerationOptions
 from .frames import MIN_VISIBLE_PX, FrameMaker
-from .labels import NO_WIRE_LAMBDA, mujoco_to_cv, wire_line_label
+from .labels import NO_WIRE_LAMBDA, wire_line_label
 from .scene import ARM_PREFIX, WIRE_HEIGHT_M
 
 __all__ = ["GroundWireGraspEnv", "CONTROL_HZ", "PHYSICS_HZ", "EPISODE_S", "SEATED_DEPTH_M"]
