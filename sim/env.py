@@ -36,7 +36,7 @@ from .frames import MIN_VISIBLE_PX, FrameMaker
 from .labels import NO_WIRE_LAMBDA, wire_line_label
 from .scene import ARM_PREFIX, WIRE_HEIGHT_M
 
-__all__ = ["GroundWireGraspEnv", "CONTROL_HZ", "PHYSICS_HZ", "EPISODE_S", "SEATED_DEPTH_M"]
+__all__ = ["GroundWireGraspEnv", "CONTROL_HZ", "PHYSICS_HZ", "EPISODE_S"]
 
 CONTROL_HZ = 20
 PHYSICS_HZ = 500
@@ -45,6 +45,11 @@ HOLD_S = 0.5
 SEAT_TOL_M = 0.003
 SEAT_TOL_DEG = 3.0
 SUCCESS_BONUS = 10.0
+# The start posture: elbow folded more than in the `home` keyframe, so that a wire up to 300 mm
+# above the camera is within reach, and the gripper 0.16 m out from the base's yaw axis, so
+# that the base yaw moves the camera sideways (with the gripper over the yaw axis, base yaw and
+# wrist roll turn about nearly the same line and one direction of motion is lost).
+READY_POSTURE = {"shoulder_pitch": 0.3, "elbow_pitch": -1.8, "wrist_pitch": 1.5}
 QVEL_BOUND = 3.0  # observed joint velocities are clipped to 3 x the velocity limits
 RANGE_MAX_M = 50.0  # observed ranges are clipped here (the ground is 10 m away)
 
@@ -101,6 +106,9 @@ class GroundWireGraspEnv(gym.Env):
         self._obstacle_bodies = {sc.parkable["damper"], sc.parkable["clamp"],
                                  sc.parkable["chassis"]}
         self.seated_depth_m = self._seated_depth()
+        self._ready_qpos = sc.home_qpos.copy()
+        for joint, value in READY_POSTURE.items():
+            self._ready_qpos[m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, joint)]] = value
         self._cfg = None
         self._image = None
 
@@ -201,14 +209,14 @@ class GroundWireGraspEnv(gym.Env):
         rng = self.np_random
         set_name = self.wire_set or SETS[int(rng.integers(len(SETS)))]
         cfg = self._maker.sample(rng, set_name)
-        cfg.obstacle_x_m = float(np.sign(cfg.obstacle_x_m) * rng.uniform(0.25, 0.45))
+        cfg.obstacle_x_m = float(np.sign(cfg.obstacle_x_m) * rng.uniform(0.5, 0.7))
         cfg.look_x_m = 0.0
         self._cfg = cfg
         sc = self._maker.scene
         m, d = sc.model, sc.data
         self._maker.apply_world(cfg)
         mujoco.mj_resetData(m, d)
-        sc.set_camera_pose(self._start_pose(rng), sc.home_qpos)
+        sc.set_camera_pose(self._start_pose(rng), self._ready_qpos)
         self._q_ref = d.qpos[self._qadr].copy()
         d.ctrl[:] = self._q_ref
         mujoco.mj_forward(m, d)
