@@ -11,8 +11,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .arm import ArmModel
 from .grasp import Features, GraspController, GraspState
 
@@ -59,6 +57,7 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     arm = arm or ArmModel()
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed)
+    set_name = str(info.get("set", ""))
     ctl = GraspController(arm, env.seated_depth_m, dt=1.0 / env.metadata["render_fps"])
     depth = DepthFromRange()
     steps = []
@@ -96,4 +95,4 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
                                       "seat_deg", "groove_contact", "clamp_contact")}
     return EpisodeResult(seed, bool(info.get("success")), reason, float(t),
                          time.perf_counter() - t0, final, list(ctl.transitions), steps,
-                         set=str(getattr(env, "_cfg", None) and env._cfg.set))
+                         set=set_name)
