@@ -1,5 +1,9 @@
 """The closed loop: env + feature source (oracle or a detector) + grasp controller.
 
+With a detector, its (θ, λ) go through :class:`controller.tracking.LineTracker` (alpha-beta
+filter, hold through short dropouts, jump gate) and the depth comes from the central
+rangefinder (:class:`DepthFromRange`).
+
 :func:`run_episode` plays one episode and records, per control step, what a user needs to see
 why an episode failed: time, state, the features the controller used, the oracle's truth and
 the action.  Failures are classified as ``timeout``, ``wire lost``, ``collision``,
@@ -13,6 +17,7 @@ from dataclasses import dataclass, field
 
 from .arm import ArmModel
 from .grasp import Features, GraspController, GraspState
+from .tracking import LineTracker
 
 __all__ = ["EpisodeResult", "run_episode", "features_from_oracle", "DepthFromRange"]
 
@@ -60,6 +65,7 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     set_name = str(info.get("set", ""))
     ctl = GraspController(arm, env.seated_depth_m, dt=1.0 / env.metadata["render_fps"])
     depth = DepthFromRange()
+    tracker = LineTracker(dt=ctl.dt)  # holds through short dropouts, rejects jumps
     steps = []
     t = 0.0
     term = trunc = False
@@ -68,7 +74,8 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
             f = features_from_oracle(info)
         else:
             d = detector.detect(obs["image"])
-            f = Features(bool(d.found), d.theta_deg, d.lambda_px, depth(obs))
+            est = tracker.update(bool(d.found), d.theta_deg, d.lambda_px)
+            f = Features(est.valid, est.theta_deg, est.lambda_px, depth(obs))
         qdot = ctl.act(obs["qpos"].astype(float), f, t)
         action = env.action_from_velocity(qdot)
         if record:
