@@ -189,16 +189,8 @@ class Detector:
 
     def save(self, path) -> Path:
         """Write the model file (see :mod:`detector.model`) atomically; returns the path."""
-        d = self.decision
-        arrays = {
-            "support_vectors": d.support_vectors,
-            "dual_coef": d.dual_coef,
-            "intercept": np.array([d.intercept]),
-            "scale_mean": d.scale_mean,
-            "scale_std": d.scale_std,
-        }
         meta = {"method": "ahsl", "params": self.params.to_json(), "training": self.training}
-        return save_model_file(path, arrays, meta)
+        return save_model_file(path, self.decision.to_arrays(), meta)
 
     def to_sklearn(self):
         """An sklearn ``SVC`` equivalent to this model's decision (takes scaled features)."""
@@ -220,12 +212,5 @@ def load(path=None) -> Detector:
         params = Params(**{k: raw[k] for k in Params.__dataclass_fields__})
     except (TypeError, KeyError, ValueError) as exc:
         raise DetectorError(f"model file {path} has bad parameters ({exc}); retrain it") from None
-    decision = RBFDecision(
-        support_vectors=arrays["support_vectors"],
-        dual_coef=arrays["dual_coef"],
-        intercept=float(arrays["intercept"][0]),
-        gamma=float(params.gamma),
-        scale_mean=arrays["scale_mean"],
-        scale_std=arrays["scale_std"],
-    )
+    decision = RBFDecision.from_arrays(arrays, params.gamma)
     return Detector(decision, params, meta.get("training"))

@@ -59,6 +59,28 @@ class RBFDecision:
         object.__setattr__(self, "_sv_sq", np.einsum("ij,ij->i", sv, sv))
         object.__setattr__(self, "_svT", np.ascontiguousarray(sv.T))
 
+    def to_arrays(self) -> dict:
+        """The model-file arrays (``detector.model.ARRAY_KEYS``); γ lives in the metadata."""
+        return {
+            "support_vectors": self.support_vectors,
+            "dual_coef": self.dual_coef,
+            "intercept": np.array([self.intercept]),
+            "scale_mean": self.scale_mean,
+            "scale_std": self.scale_std,
+        }
+
+    @classmethod
+    def from_arrays(cls, arrays: dict, gamma: float) -> RBFDecision:
+        """The decision from :meth:`to_arrays` output (as read back from a model file)."""
+        return cls(
+            support_vectors=arrays["support_vectors"],
+            dual_coef=arrays["dual_coef"],
+            intercept=float(arrays["intercept"][0]),
+            gamma=float(gamma),
+            scale_mean=arrays["scale_mean"],
+            scale_std=arrays["scale_std"],
+        )
+
     @property
     def n_features(self) -> int:
         return int(self.support_vectors.shape[1])

@@ -342,16 +342,8 @@ class HogSvmDetector:
 
     def save(self, path) -> Path:
         """Write the model file atomically (AHSL's npz format, method 'hog-svm')."""
-        d = self.decision
-        arrays = {
-            "support_vectors": d.support_vectors,
-            "dual_coef": d.dual_coef,
-            "intercept": np.array([d.intercept]),
-            "scale_mean": d.scale_mean,
-            "scale_std": d.scale_std,
-        }
         meta = {"method": METHOD, "params": self.params.to_json(), "training": self.training}
-        return save_model_file(path, arrays, meta)
+        return save_model_file(path, self.decision.to_arrays(), meta)
 
 
 def load_hog_svm(path) -> HogSvmDetector:
@@ -377,14 +369,7 @@ def load_hog_svm(path) -> HogSvmDetector:
     )
     if not ok:
         raise DetectorError(f"model file {path} has inconsistent arrays; retrain it")
-    decision = RBFDecision(
-        support_vectors=sv,
-        dual_coef=dc,
-        intercept=float(arrays["intercept"][0]),
-        gamma=float(params.gamma),
-        scale_mean=arrays["scale_mean"],
-        scale_std=arrays["scale_std"],
-    )
+    decision = RBFDecision.from_arrays(arrays, params.gamma)
     training = meta.get("training")
     return HogSvmDetector(decision, params, training if isinstance(training, dict) else None)
 

@@ -59,13 +59,10 @@ def draw_frame(
     return rgb, mask, label
 
 
-@pytest.fixture(scope="session")
-def trained():
-    """A detector trained on a few drawn frames (with truth for the thresholds)."""
-    rng = np.random.default_rng(123)
+def drawn_samples(specs, rng):
+    """Training samples from drawn frames: one per (θ, λ, bright) spec, plus a wire-free frame
+    after every other one; truth attached (for the no-wire thresholds)."""
     samples = []
-    specs = [(-20, 30, True), (10, -40, False), (35, 0, True), (-5, 70, False), (0, -10, True),
-             (25, 50, False), (-35, -60, True), (15, 20, True)]  # fmt: skip
     for k, (th, lam, bright) in enumerate(specs):
         img, mask, label = draw_frame(th, lam, rng=rng, bright=bright)
         boxes, labels = detector.sample_boxes(mask, 12, n_pos=60, n_neg=80, rng=rng)
@@ -74,4 +71,13 @@ def trained():
             img, mask, label = draw_frame(rng=rng, has_wire=False)
             boxes, labels = detector.sample_boxes(mask, 12, n_pos=0, n_neg=60, rng=rng)
             samples.append((img, boxes, labels, label))
+    return samples
+
+
+@pytest.fixture(scope="session")
+def trained():
+    """A detector trained on a few drawn frames (with truth for the thresholds)."""
+    specs = [(-20, 30, True), (10, -40, False), (35, 0, True), (-5, 70, False), (0, -10, True),
+             (25, 50, False), (-35, -60, True), (15, 20, True)]  # fmt: skip
+    samples = drawn_samples(specs, np.random.default_rng(123))
     return detector.train(samples, rng=0)

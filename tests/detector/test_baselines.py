@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import draw_frame  # noqa: I001
+from conftest import draw_frame, drawn_samples  # noqa: I001
 
 import detector
 from detector.baselines import hogsvm, lbpfcm
@@ -15,18 +15,9 @@ WIRE_FRAMES = [(-28, 40, False, 11), (30, -70, False, 12), (5, 60, True, 13), (-
 @pytest.fixture(scope="module")
 def hog_svm():
     """A HOG + SVM detector trained on a few drawn frames (truth given for the thresholds)."""
-    rng = np.random.default_rng(7)
-    samples = []
     specs = [(-20, 30, True), (10, -40, False), (35, 0, True), (-5, 70, False), (0, -10, True),
              (25, 50, False)]  # fmt: skip
-    for k, (th, lam, bright) in enumerate(specs):
-        img, mask, label = draw_frame(th, lam, rng=rng, bright=bright)
-        boxes, labels = detector.sample_boxes(mask, 12, n_pos=60, n_neg=80, rng=rng)
-        samples.append((img, boxes, labels, label))
-        if k % 2 == 0:
-            img, mask, label = draw_frame(rng=rng, has_wire=False)
-            boxes, labels = detector.sample_boxes(mask, 12, n_pos=0, n_neg=60, rng=rng)
-            samples.append((img, boxes, labels, label))
+    samples = drawn_samples(specs, np.random.default_rng(7))
     return detector.train_hog_svm(samples, rng=0)
 
 
