@@ -21,7 +21,10 @@ from .model import load_model_file, save_model_file
 from .patches import box_centres_uv, grid_boxes
 from .svm import RBFDecision
 
-__all__ = ["Detection", "Params", "Detector", "load", "default_model_path", "NO_WIRE_LAMBDA"]
+__all__ = [
+    "Detection", "Params", "Detector", "load", "default_model_path", "detection_from_centres",
+    "NO_WIRE_LAMBDA",
+]
 
 NO_WIRE_LAMBDA = 1000.0
 DEFAULT_MODEL_NAME = "ahsl_default.npz"
@@ -100,6 +103,51 @@ class Detection:
         }
 
 
+def detection_from_centres(
+    centres_uv,
+    shape: tuple[int, int],
+    *,
+    n_patches: int,
+    threshold_px: float,
+    iterations: int | None,
+    min_positives: int,
+    min_inliers: int,
+    max_abs_theta_deg: float = 89.0,
+    c: float = float("nan"),
+    rng=None,
+) -> Detection:
+    """RANSAC line through the wire patches' centres → :class:`Detection`, AHSL's rule.
+
+    Found when there are at least ``min_positives`` centres, the line holds at least
+    ``min_inliers`` of them and it is not (nearly) horizontal. ``rng`` seeds RANSAC (default 0).
+    """
+    centres = np.asarray(centres_uv, dtype=np.float64).reshape(-1, 2)
+    rng = np.random.default_rng(0 if rng is None else rng)
+    fit = fit_line(centres, threshold_px=threshold_px, iterations=iterations, rng=rng)
+    theta_lam = (
+        theta_lambda_from_line(fit.point, fit.direction, shape, max_abs_theta_deg) if fit else None
+    )
+    n_in = fit.n_inliers if fit else 0
+    common = dict(
+        n_patches=int(n_patches),
+        n_positives=len(centres),
+        n_inliers=n_in,
+        centres_uv=centres,
+        inliers=fit.inliers if fit else np.zeros(len(centres), dtype=bool),
+        c=c,
+    )
+    found = theta_lam is not None and len(centres) >= min_positives and n_in >= min_inliers
+    if not found:
+        return Detection(False, **common)
+    return Detection(
+        True,
+        theta_deg=theta_lam[0],
+        lambda_px=theta_lam[1],
+        endpoints_uv=line_endpoints(fit.point, fit.direction, shape),
+        **common,
+    )
+
+
 class Detector:
     """AHSL detector: a trained RBF decision plus the method's parameters."""
 
@@ -149,38 +197,12 @@ class Detector:
     def detection_from_decisions(self, boxes, dec, shape, c=float("nan"), *, rng=None):
         """Positive patches → RANSAC line → Detection (the thresholds applied)."""
         p = self.params
-        pos = dec > 0
-        centres = box_centres_uv(boxes[pos], p.m)
-        fit, theta_lam = self._fit(centres, shape, rng)
-        n_in = fit.n_inliers if fit else 0
-        found = theta_lam is not None and len(centres) >= p.min_positives and n_in >= p.min_inliers
-        common = dict(
-            n_patches=len(boxes),
-            n_positives=len(centres),
-            n_inliers=n_in,
-            centres_uv=centres,
-            inliers=fit.inliers if fit else np.zeros(len(centres), dtype=bool),
-            c=c,
+        return detection_from_centres(
+            box_centres_uv(boxes[dec > 0], p.m), shape, n_patches=len(boxes),
+            threshold_px=p.ransac_threshold_px, iterations=p.ransac_iterations,
+            min_positives=p.min_positives, min_inliers=p.min_inliers,
+            max_abs_theta_deg=p.max_abs_theta_deg, c=c, rng=rng,
         )
-        if not found:
-            return Detection(False, **common)
-        return Detection(
-            True,
-            theta_deg=theta_lam[0],
-            lambda_px=theta_lam[1],
-            endpoints_uv=line_endpoints(fit.point, fit.direction, shape),
-            **common,
-        )
-
-    def _fit(self, centres, shape, rng):
-        p = self.params
-        rng = np.random.default_rng(0 if rng is None else rng)
-        fit = fit_line(
-            centres, threshold_px=p.ransac_threshold_px, iterations=p.ransac_iterations, rng=rng
-        )
-        if not fit:
-            return fit, None
-        return fit, theta_lambda_from_line(fit.point, fit.direction, shape, p.max_abs_theta_deg)
 
     # -- persistence -------------------------------------------------------------------
     def with_params(self, **changes) -> Detector:

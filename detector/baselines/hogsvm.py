@@ -51,8 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from .._validate import DetectorError, as_gray_uint8, check_int
-from ..core import Detection
-from ..line import fit_line, line_endpoints, theta_lambda_from_line
+from ..core import Detection, detection_from_centres
 from ..metrics import is_correct
 from ..model import load_model_file, save_model_file
 from ..patches import box_centres_uv, check_boxes, grid_boxes, patch_index, stride
@@ -66,7 +65,6 @@ __all__ = [
     "hog_features",
     "train_hog_svm",
     "load_hog_svm",
-    "detection_from_centres",
 ]
 
 METHOD = "hog-svm"
@@ -195,52 +193,6 @@ def _hog_from_maps(mags, bins, shape, boxes, m, orientations, ppc, cpb) -> np.nd
             norm = np.sqrt(np.einsum("kijo,kijo->k", blk, blk) + _HOG_EPS**2)
             out[:, r, c] = blk / norm[:, None, None, None]
     return out.reshape(k, -1)
-
-
-# -- the shared line step -----------------------------------------------------------------
-
-
-def detection_from_centres(
-    centres_uv,
-    shape: tuple[int, int],
-    *,
-    n_patches: int,
-    threshold_px: float,
-    iterations: int | None,
-    min_positives: int,
-    min_inliers: int,
-    max_abs_theta_deg: float = 89.0,
-    rng=None,
-) -> Detection:
-    """RANSAC line through the wire patches' centres → :class:`Detection`, AHSL's rule.
-
-    Found when there are at least ``min_positives`` centres, the line holds at least
-    ``min_inliers`` of them and it is not (nearly) horizontal. ``rng`` seeds RANSAC (default 0).
-    """
-    centres = np.asarray(centres_uv, dtype=np.float64).reshape(-1, 2)
-    rng = np.random.default_rng(0 if rng is None else rng)
-    fit = fit_line(centres, threshold_px=threshold_px, iterations=iterations, rng=rng)
-    theta_lam = (
-        theta_lambda_from_line(fit.point, fit.direction, shape, max_abs_theta_deg) if fit else None
-    )
-    n_in = fit.n_inliers if fit else 0
-    common = dict(
-        n_patches=int(n_patches),
-        n_positives=len(centres),
-        n_inliers=n_in,
-        centres_uv=centres,
-        inliers=fit.inliers if fit else np.zeros(len(centres), dtype=bool),
-    )
-    found = theta_lam is not None and len(centres) >= min_positives and n_in >= min_inliers
-    if not found:
-        return Detection(False, **common)
-    return Detection(
-        True,
-        theta_deg=theta_lam[0],
-        lambda_px=theta_lam[1],
-        endpoints_uv=line_endpoints(fit.point, fit.direction, shape),
-        **common,
-    )
 
 
 # -- the detector -------------------------------------------------------------------------

@@ -9,6 +9,19 @@ import pytest
 
 import detector
 
+# Images every detector must refuse, with a word its error message must contain.
+BAD_IMAGES = [
+        (np.zeros((240,), np.uint8), "shape"),
+        (np.zeros((4, 240, 320), np.uint8), "shape"),
+        (np.zeros((240, 320, 2), np.uint8), "shape"),
+        (np.full((240, 320), np.nan), "NaN"),
+        (np.zeros((240, 320), bool), "dtype bool"),
+        (np.zeros((240, 320), np.int64), "dtype int64"),
+        (np.zeros((240, 320)) + 3.0, "[0, 1]"),
+        (np.zeros((0, 320), np.uint8), "empty"),
+    ([[1, 2], [3, 4]], "numpy array"),
+]
+
 
 def draw_frame(
     theta_deg: float = 0.0,

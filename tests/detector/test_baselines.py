@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import draw_frame, drawn_samples  # noqa: I001
+from conftest import BAD_IMAGES, draw_frame, drawn_samples  # noqa: I001
 
 import detector
 from detector.baselines import hogsvm, lbpfcm
@@ -78,17 +78,7 @@ def test_same_rng_same_answer(baseline):
 
 @pytest.mark.parametrize(
     "bad,words",
-    [
-        (np.zeros((240,), np.uint8), "shape"),
-        (np.zeros((4, 240, 320), np.uint8), "shape"),
-        (np.zeros((240, 320, 2), np.uint8), "shape"),
-        (np.full((240, 320), np.nan), "NaN"),
-        (np.zeros((240, 320), bool), "dtype bool"),
-        (np.zeros((240, 320), np.int64), "dtype int64"),
-        (np.zeros((240, 320)) + 3.0, "[0, 1]"),
-        (np.zeros((0, 320), np.uint8), "empty"),
-        ([[1, 2], [3, 4]], "numpy array"),
-    ],
+    BAD_IMAGES,
 )
 def test_bad_images(baseline, bad, words):
     with pytest.raises(detector.DetectorError) as exc:

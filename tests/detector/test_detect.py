@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from conftest import draw_frame  # noqa: I001
+from conftest import BAD_IMAGES, draw_frame  # noqa: I001
 
 import detector
 
@@ -38,18 +38,7 @@ def test_constant_image_is_no_wire(trained):
 
 @pytest.mark.parametrize(
     "bad,words",
-    [
-        (np.zeros((240,), np.uint8), "shape"),
-        (np.zeros((4, 240, 320), np.uint8), "shape"),
-        (np.zeros((240, 320, 2), np.uint8), "shape"),
-        (np.full((240, 320), np.nan), "NaN"),
-        (np.zeros((240, 320), bool), "dtype bool"),
-        (np.zeros((240, 320), np.int64), "dtype int64"),
-        (np.zeros((240, 320)) + 3.0, "[0, 1]"),
-        (np.zeros((0, 320), np.uint8), "empty"),
-        (np.zeros((8, 8), np.uint8), "smaller"),
-        ([[1, 2], [3, 4]], "numpy array"),
-    ],
+    [*BAD_IMAGES, (np.zeros((8, 8), np.uint8), "smaller")],
 )
 def test_bad_images(trained, bad, words):
     with pytest.raises(detector.DetectorError, match=None) as exc:
