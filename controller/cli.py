@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -56,6 +57,16 @@ def _fraction(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not 0.0 <= value <= 1.0:
         raise argparse.ArgumentTypeError(f"{text!r} must be within 0 and 1")
+    return value
+
+
+def _nonneg(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value >= 0.0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number, at least 0")
     return value
 
 
@@ -222,6 +233,88 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------- closed loop
+def _source_spec(args: argparse.Namespace):
+    from controller.episodes import SourceSpec
+
+    errors = {"sigma_theta_deg": args.noise_theta, "sigma_lambda_px": args.noise_lambda,
+              "dropout": args.dropout, "bias_theta_deg": args.bias_theta,
+              "bias_lambda_px": args.bias_lambda}
+    perturbed = any(v for v in errors.values())
+    if args.features == "detector":
+        if perturbed:
+            raise UsageError("--noise-*, --dropout and --bias-* perturb the oracle's features: "
+                             "use them with --features oracle")
+        if args.model is not None and args.method not in ("ahsl", "hog-svm"):
+            raise UsageError(f"--model is for trained methods (ahsl, hog-svm); {args.method} "
+                             "has no model file")
+        return SourceSpec("detector", args.method, args.model)
+    if args.model is not None or args.method != "ahsl":
+        raise UsageError("--method and --model choose the detector: use them with "
+                         "--features detector")
+    return SourceSpec("perturbed", **errors) if perturbed else SourceSpec("oracle")
+
+
+def run_grasp_campaign(spec, episodes: int, seed: int, out: Path, *, workers: int = 1,
+                       sets: tuple[str, ...] = ("A", "B"), video: str | None = None,
+                       keep_steps: bool = False, progress: bool = True,
+                       ray_address: str | None = None) -> tuple[list[dict], list[list], dict]:
+    """Episodes of one feature source: rows, step traces and the summary; writes
+    ``episodes.csv`` and ``summary.json`` to ``out`` and the first episode's video."""
+    from controller.episodes import (
+        EpisodeRunner,
+        episode_tasks,
+        run_tasks,
+        spec_dict,
+        summarise,
+        validate_spec,
+        write_csv,
+    )
+
+    validate_spec(spec)
+    tasks = episode_tasks(episodes, seed, spec, sets=sets, keep_steps=keep_steps)
+    done = []
+    runner = None
+    if video:
+        from controller.video import record_episode
+
+        runner = EpisodeRunner()
+        done.append(record_episode(runner, tasks[0], video))
+        tasks = tasks[1:]
+    try:
+        done += run_tasks(tasks, workers=workers, progress=progress,
+                          desc=f"grasp ({spec.label})", runner=runner,
+                          ray_address=ray_address)
+    finally:
+        if runner is not None:
+            runner.close()
+    rows = [r for r, _ in done]
+    summary = {**summarise(rows), "source": spec_dict(spec), "seed": seed,
+               "sets": list(sets), "workers": workers}
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(rows, out / "episodes.csv")
+    _write_json(str(out / "summary.json"), summary)
+    return rows, [s for _, s in done], summary
+
+
+def cmd_grasp(args: argparse.Namespace) -> int:
+    from controller.episodes import summary_table
+
+    spec = _source_spec(args)
+    if args.video and not str(args.video).lower().endswith(".mp4"):
+        raise UsageError(f"--video {args.video}: give a path ending in .mp4")
+    sets = ("A", "B") if args.set == "AB" else (args.set,)
+    out = Path(args.out)
+    rows, _, summary = run_grasp_campaign(spec, args.episodes, args.seed, out,
+                                          workers=args.workers, sets=sets, video=args.video,
+                                          progress=not args.quiet)
+    print(summary_table(spec.label, summary))
+    print(f"per-episode rows: {out / 'episodes.csv'}; summary: {out / 'summary.json'}"
+          + (f"; video of episode 0: {args.video}" if args.video else ""))
+    _write_json(args.json, summary)
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from controller.demo import run
 
@@ -319,11 +412,46 @@ def build_parser() -> argparse.ArgumentParser:
     common(r)
     r.set_defaults(func=cmd_reproduce)
 
+    gr = sub.add_parser("grasp", help="closed-loop grasp episodes with one feature source")
+    gr.add_argument("--episodes", type=_positive_int, default=20, help="episodes (default 20)")
+    gr.add_argument("--seed", type=_seed, default=0,
+                    help="episode i plays env seed SEED + i (default 0)")
+    gr.add_argument("--features", choices=["detector", "oracle"], default="detector",
+                    help="detector: --method on every frame; oracle: the ground truth "
+                         "(default detector)")
+    gr.add_argument("--method", default="ahsl", choices=METHODS,
+                    help="detection method with --features detector (default ahsl)")
+    gr.add_argument("--model", metavar="MODEL",
+                    help="model file of a trained method (default: the bundled one)")
+    gr.add_argument("--set", choices=["A", "B", "AB"], default="AB",
+                    help="conditions of set A, set B, or alternating A, B, A, ... (default AB)")
+    gr.add_argument("--noise-theta", type=_nonneg, default=0.0, metavar="DEG",
+                    help="oracle: Gaussian noise on theta (standard deviation, degrees)")
+    gr.add_argument("--noise-lambda", type=_nonneg, default=0.0, metavar="PX",
+                    help="oracle: Gaussian noise on lambda (standard deviation, pixels)")
+    gr.add_argument("--dropout", type=_fraction, default=0.0,
+                    help="oracle: fraction of frames reported as 'no wire'")
+    gr.add_argument("--bias-theta", type=float, default=0.0, metavar="DEG",
+                    help="oracle: constant error added to theta (degrees)")
+    gr.add_argument("--bias-lambda", type=float, default=0.0, metavar="PX",
+                    help="oracle: constant error added to lambda (pixels)")
+    gr.add_argument("--workers", type=_workers, default=1,
+                    help="worker processes, each with its own renderer (default 1)")
+    gr.add_argument("--out", default="out/grasp",
+                    help="folder for episodes.csv and summary.json (default out/grasp)")
+    gr.add_argument("--video", metavar="PATH", help="MP4 of episode 0, lines and state drawn")
+    common(gr)
+    gr.set_defaults(func=cmd_grasp)
+
     m = sub.add_parser("demo", help="the main job on defaults (see the README)")
     m.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
     m.add_argument("--frames", type=_positive_int, default=12,
                    help="frames per set (default 12)")
     m.add_argument("--seed", type=_seed, default=7, help="seed (default 7)")
+    m.add_argument("--episodes", type=_positive_int, default=10,
+                   help="closed-loop grasp episodes with AHSL in the loop (default 10)")
+    m.add_argument("--workers", type=_workers, default=min(2, os.cpu_count() or 1),
+                   help="worker processes for the episodes (default: 2, or 1 on one core)")
     common(m)
     m.set_defaults(func=cmd_demo)
     return p

@@ -1,26 +1,32 @@
 """``wiregrasp demo``: the main job on defaults.
 
-Today it generates a small labelled set A and set B, runs the bundled AHSL detector on them when
-a bundled model exists, and writes a contact sheet with the true line (green) and the detected
-line (magenta) on every frame, plus a summary.  The closed-loop grasp joins it when the
-controller lands (issue 5).
+1. Renders a few labelled frames of set A and set B, runs the bundled AHSL detector on them and
+   writes a contact sheet (true line green, detected line magenta).
+2. Plays 10 randomised closed-loop grasp episodes (alternating set A and set B conditions) with
+   the bundled AHSL model in the loop, and writes the report folder: ``episodes.csv`` (one row
+   per episode), ``summary.json``, ``errors.png`` (θ and λ error of the features the controller
+   used, against time, for every episode, with the states shaded) and ``episode.mp4`` (episode
+   0, lines and state drawn on every frame).
 """
 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
-__all__ = ["run"]
+__all__ = ["run", "plot_errors"]
+
+STATE_COLOURS = {"search": "#f4cccc", "align": "#fff2cc", "approach": "#d9ead3",
+                 "close": "#cfe2f3", "verify": "#d9d2e9", "retry": "#fce5cd", "abort": "#cccccc"}
 
 
-def run(args) -> dict:
+def _contact_sheet(args, out: Path) -> dict:
     import detector
     from sim.contact import annotate, contact_sheet
     from sim.dataset import open_dataset
     from sim.generate import generate
 
-    out = Path(args.out)
     summary: dict = {"sets": {}}
     try:
         det = detector.load(None)
@@ -40,15 +46,83 @@ def run(args) -> dict:
             image = ds.image(i)
             d = det.detect(image).as_dict() if det is not None else None
             tiles.append(annotate(image, ds.rows[i], d, ds.mask(i)))
-    sheet = contact_sheet(tiles, out / "contact_sheet.png", columns=4)
-    summary["contact_sheet"] = str(sheet)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"{'set':<4}{'frames':>8}{'accuracy':>10}{'ms/frame':>10}")
+    summary["contact_sheet"] = str(contact_sheet(tiles, out / "contact_sheet.png", columns=4))
+    return summary
+
+
+def plot_errors(rows: list[dict], traces: list[list[dict]], path: str | Path) -> Path:
+    """θ and λ error (used minus true) over time, one row of two panels per episode."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    n = len(rows)
+    fig, axes = plt.subplots(n, 2, figsize=(11, 1.7 * n + 0.6), sharex=True, squeeze=False)
+    for k, (row, steps) in enumerate(zip(rows, traces, strict=True)):
+        t = np.array([s["t"] for s in steps])
+        ok = np.array([bool(s["found"] and s["has_wire"]) for s in steps])
+        for j, (used, true, unit, cap) in enumerate(
+                (("theta_deg", "true_theta_deg", "deg", 10.0),
+                 ("lambda_px", "true_lambda_px", "px", 40.0))):
+            ax = axes[k, j]
+            err = np.array([s[used] - s[true] for s in steps])
+            err = np.where(ok, err, np.nan)
+            start = 0
+            for i in range(1, len(steps) + 1):  # shade the states
+                if i == len(steps) or steps[i]["state"] != steps[start]["state"]:
+                    ax.axvspan(t[start], t[i - 1] + 0.05,
+                               color=STATE_COLOURS.get(steps[start]["state"], "white"), lw=0)
+                    start = i
+            ax.plot(t, np.clip(err, -cap, cap), color="k", lw=0.9)
+            ax.axhline(0, color="grey", lw=0.5)
+            ax.set_ylim(-cap * 1.05, cap * 1.05)
+            ax.set_ylabel(f"err {unit}", fontsize=8)
+            ax.tick_params(labelsize=7)
+            if j == 0:
+                ax.set_title(f"episode {row['episode']} (seed {row['seed']}, set {row['set']}): "
+                             f"{row['reason']}", fontsize=8, loc="left")
+    for j, name in enumerate(("theta", "lambda")):
+        axes[-1, j].set_xlabel(f"time (s); {name} error clipped to the axis range", fontsize=8)
+    handles = [matplotlib.patches.Patch(color=c, label=s) for s, c in STATE_COLOURS.items()]
+    fig.legend(handles=handles, loc="upper center", ncol=7, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.4 / (1.7 * n + 0.6)))
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.partial.png")
+    fig.savefig(tmp, dpi=90)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
+def run(args) -> dict:
+    from controller.cli import run_grasp_campaign
+    from controller.episodes import SourceSpec, summary_table
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = _contact_sheet(args, out)
+    print(f"{'set':<4}{'frames':>8}{'accuracy':>10}{'ms/frame':>10}   (still frames)")
     for s, e in summary["sets"].items():
         acc = f"{e['accuracy']:.3f}" if "accuracy" in e else "-"
         ms = f"{e['ms_per_frame']:.1f}" if "ms_per_frame" in e else "-"
         print(f"{s:<4}{e['frames']:>8}{acc:>10}{ms:>10}")
-    if det is None:
-        print("no bundled detector model yet (assets/models/ahsl_default.npz): labels only")
-    print(f"contact sheet: {sheet}")
+    spec = SourceSpec("detector", "ahsl")
+    rows, traces, grasp = run_grasp_campaign(
+        spec, args.episodes, args.seed, out, workers=args.workers, video=str(out / "episode.mp4"),
+        keep_steps=True, progress=not args.quiet)
+    plot_errors(rows, traces, out / "errors.png")
+    summary["grasp"] = grasp
+    (out / "demo.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    print()
+    print(f"{'ep':>3} {'seed':>5} {'set':>3} {'outcome':<18} {'t (s)':>6} {'found':>6} "
+          f"{'|dth|':>6} {'|dla|':>6}")
+    for r in rows:
+        print(f"{r['episode']:>3} {r['seed']:>5} {r['set']:>3} {r['reason']:<18} "
+              f"{r['sim_time_s']:>6} {r['found_rate']:>6} {r['mean_abs_dtheta_deg']:>6} "
+              f"{r['mean_abs_dlambda_px']:>6}")
+    print(summary_table("ahsl", grasp))
+    print(f"report: {out} (episodes.csv, summary.json, errors.png, episode.mp4, "
+          f"contact_sheet.png)")
     return summary

@@ -1,6 +1,7 @@
 """The grasp state machine: from the wire's image line (θ, λ) and a depth to joint velocities.
 
-States: SEARCH (no wire in view: sweep the base yaw), ALIGN (servo λ and θ to zero at constant
+States: SEARCH (no wire in view: sweep the camera sideways along its image x axis, at its
+depth and orientation, out to +-search_span_m and back), ALIGN (servo λ and θ to zero at constant
 depth), APPROACH (servo λ, θ and the depth to a little inside the seated depth, so the wire
 presses into the groove), CLOSE (close the clamp), VERIFY (hold it closed while the env checks
 the grasp), then RETRY (back off and align again) or ABORT.  Every transition is logged with its
@@ -47,6 +48,7 @@ class Features:
     theta_deg: float = 0.0
     lambda_px: float = 1000.0
     depth_m: float = float("nan")
+    fresh: bool = True  # measured on this frame (False: a tracker's held estimate)
 
 
 @dataclass(frozen=True)
@@ -67,16 +69,18 @@ class GraspController:
     gains: tuple[float, ...] = (1.2, 1.2, 1.0, 2.0, 2.0)  # λ, θ, d, tilt x, tilt y (1/s)
     speed_fraction: float = 0.5  # of the joint velocity limits, while servoing
     press_m: float = 0.003  # the approach target lies this far inside the seated depth
-    align_px: float = 6.0
-    align_deg: float = 2.0
-    close_px: float = 4.0
-    close_deg: float = 1.5
-    close_depth_m: float = 0.004
+    align_px: float = 3.0
+    align_deg: float = 1.0
+    close_px: float = 2.0
+    close_deg: float = 1.0
+    close_depth_m: float = 0.0015
     realign_px: float = 12.0
     verify_s: float = 1.5
     max_retries: int = 2
-    search_speed: float = 0.4  # rad/s of the base yaw sweep
-    search_span_rad: float = 0.8
+    search_speed: float = 0.1  # m/s of the camera's sideways sweep while searching
+    search_span_m: float = 0.22  # the sweep reaches this far either side of the start
+    stall_s: float = 2.0  # APPROACH gives up when the depth has not shrunk by stall_m in this
+    stall_m: float = 0.001
     transitions: list[Transition] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -85,9 +89,17 @@ class GraspController:
         self._retries = 0
         self._q0: np.ndarray | None = None
         self._R0: np.ndarray | None = None
+        self._p0: np.ndarray | None = None
         self._sweep = 1.0
+        self._best_depth = np.inf
+        self._best_t = 0.0
+        self.limit_reached = False
         self._servo = np.array([self.arm.q_index[j] for j in SERVO_JOINTS])
         self._clamp = self.arm.q_index["clamp"]
+
+    @property
+    def retries(self) -> int:
+        return self._retries
 
     def _go(self, target: GraspState, t: float, reason: str) -> None:
         if target is not self.state:
@@ -95,19 +107,8 @@ class GraspController:
             self.state = target
             self._since = t
 
-    def _servo_qdot(self, q: np.ndarray, f: Features, depth_target: float | None) -> np.ndarray:
+    def _solve(self, q: np.ndarray, Js: np.ndarray, v: np.ndarray) -> np.ndarray:
         a = self.arm
-        task = WireServoTask(depth_target_m=depth_target if depth_target else f.depth_m)
-        e = task.error(f.theta_deg, f.lambda_px, f.depth_m)
-        L = task.jacobian(f.theta_deg, f.lambda_px, f.depth_m)
-        Jc = a.camera_jacobian_cv(q)[:, self._servo]
-        z_des = a.T_world_camera_cv(q).rotation.T @ self._R0[:, 2]
-        tilt = np.array([-z_des[1], z_des[0]])
-        # λ in normalised image units (λ / f) so that every row is O(1) per metre or radian and
-        # the damped least squares weighs them alike.
-        scale = np.array([1.0 / task.f, 1.0, 1.0])[:, None]
-        Js = np.vstack([scale * (L @ Jc), Jc[3:5]])
-        v = -np.asarray(self.gains) * np.concatenate([scale[:, 0] * e, -tilt])
         sol = solve_joint_velocities(Js, v, q[self._servo], a.lower[self._servo],
                                      a.upper[self._servo],
                                      a.velocity_limit[self._servo] * self.speed_fraction, self.dt)
@@ -115,12 +116,48 @@ class GraspController:
         qdot[self._servo] = sol.qdot
         return qdot
 
+    def _start_axis(self, q: np.ndarray) -> np.ndarray:
+        """The start direction of the optical axis, in the current camera frame (CV)."""
+        return self.arm.T_world_camera_cv(q).rotation.T @ self._R0[:, 2]
+
+    def _search_qdot(self, q: np.ndarray) -> np.ndarray:
+        """Sweep sideways along the start frame's x axis (across the wire's usual direction)
+        at the start depth and orientation, reversing at +-search_span_m."""
+        T = self.arm.T_world_camera_cv(q)
+        off = T.rotation.T @ (T.translation - self._p0)  # displacement, current camera frame
+        side = float((T.translation - self._p0) @ self._R0[:, 0])
+        if abs(side) > self.search_span_m:
+            self._sweep = -np.sign(side)
+        z0 = self._start_axis(q)
+        x0 = T.rotation.T @ self._R0[:, 0]
+        z_move = T.rotation.T @ self._R0[:, 2]
+        lin = self._sweep * self.search_speed * x0 - 2.0 * (off @ z_move) * z_move
+        Jc = self.arm.camera_jacobian_cv(q)[:, self._servo]
+        v = np.concatenate([lin, self.gains[3] * np.array([-z0[1], z0[0]])])
+        return self._solve(q, Jc[:5], v)
+
+    def _servo_qdot(self, q: np.ndarray, f: Features, depth_target: float | None) -> np.ndarray:
+        a = self.arm
+        task = WireServoTask(depth_target_m=depth_target if depth_target else f.depth_m)
+        e = task.error(f.theta_deg, f.lambda_px, f.depth_m)
+        L = task.jacobian(f.theta_deg, f.lambda_px, f.depth_m)
+        Jc = a.camera_jacobian_cv(q)[:, self._servo]
+        z_des = self._start_axis(q)
+        tilt = np.array([-z_des[1], z_des[0]])
+        # λ in normalised image units (λ / f) so that every row is O(1) per metre or radian and
+        # the damped least squares weighs them alike.
+        scale = np.array([1.0 / task.f, 1.0, 1.0])[:, None]
+        Js = np.vstack([scale * (L @ Jc), Jc[3:5]])
+        v = -np.asarray(self.gains) * np.concatenate([scale[:, 0] * e, -tilt])
+        return self._solve(q, Js, v)
+
     def act(self, q: np.ndarray, f: Features, t: float) -> np.ndarray:
         """Joint velocities for this frame (the clamp's included), and state updates."""
         q = np.asarray(q, dtype=float)
         if self._q0 is None:
             self._q0 = q.copy()
-            self._R0 = self.arm.T_world_camera_cv(q).rotation
+            T0 = self.arm.T_world_camera_cv(q)
+            self._R0, self._p0 = T0.rotation.copy(), T0.translation.copy()
             if not f.found:
                 self._go(GraspState.SEARCH, t, "no wire in view at the start")
         s = self.state
@@ -132,15 +169,14 @@ class GraspController:
             if f.found:
                 self._go(GraspState.ALIGN, t, "wire found")
                 return qdot
-            yaw = self.arm.q_index["base_yaw"]
-            if abs(q[yaw] - self._q0[yaw]) > self.search_span_rad:
-                self._sweep = -np.sign(q[yaw] - self._q0[yaw])
-            qdot[yaw] = self._sweep * self.search_speed
-            return qdot
+            return self._search_qdot(q)
+        if s in (GraspState.ALIGN, GraspState.APPROACH) and not f.fresh:
+            return qdot  # a held estimate: stand still until the next measurement
         if s is GraspState.ALIGN:
             if abs(f.lambda_px) < self.align_px and abs(f.theta_deg) < self.align_deg:
                 self._go(GraspState.APPROACH, t,
                          f"aligned: lambda {f.lambda_px:.1f} px, theta {f.theta_deg:.1f} deg")
+                self._best_depth, self._best_t = f.depth_m, t
                 s = self.state
             else:
                 return self._servo_qdot(q, f, None)
@@ -152,8 +188,16 @@ class GraspController:
                     and abs(f.lambda_px) < self.close_px and abs(f.theta_deg) < self.close_deg):
                 self._go(GraspState.CLOSE, t, f"seated: depth {f.depth_m * 1000:.1f} mm")
                 s = self.state
-            else:
-                return self._servo_qdot(q, f, self.seated_depth_m - self.press_m)
+            if f.depth_m < self._best_depth - self.stall_m:
+                self._best_depth, self._best_t = f.depth_m, t
+            elif t - self._best_t > self.stall_s:
+                self.limit_reached = True
+                self._go(GraspState.ABORT, t,
+                         f"approach stalled at depth {f.depth_m * 1000:.1f} mm (seated "
+                         f"{self.seated_depth_m * 1000:.1f} mm): a joint limit or the arm's "
+                         "reach")
+                return qdot
+            return self._servo_qdot(q, f, self.seated_depth_m - self.press_m)
         if s is GraspState.CLOSE:
             qdot[self._clamp] = self.arm.velocity_limit[self._clamp]
             if q[self._clamp] > 0.9 * self.arm.upper[self._clamp]:

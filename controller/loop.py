@@ -1,27 +1,42 @@
-"""The closed loop: env + feature source (oracle or a detector) + grasp controller.
+"""The closed loop: env + feature source (the oracle, a detector, or a perturbed oracle) + grasp
+controller.
 
-With a detector, its (θ, λ) go through :class:`controller.tracking.LineTracker` (alpha-beta
-filter, hold through short dropouts, jump gate) and the depth comes from the central
-rangefinder (:class:`DepthFromRange`).
+Feature sources
+---------------
+- :class:`OracleSource`: the env's ground truth (θ, λ and the distance to the wire's axis),
+  straight into the controller.
+- :class:`DetectorSource`: a detector's (θ, λ) on every camera frame (the image for the vision
+  methods, the gripper's range readings for ``rangefinder``), through
+  :class:`controller.tracking.LineTracker` (alpha-beta filter, hold through short dropouts,
+  jump gate); the depth comes from the central rangefinder (:class:`DepthFromRange`).
+- :class:`PerturbedOracleSource`: the oracle's (θ, λ) with injected error (Gaussian noise,
+  a constant bias, dropouts), through the same tracker and depth as a detector. It measures how
+  much detection error the grasp tolerates.
 
 :func:`run_episode` plays one episode and records, per control step, what a user needs to see
-why an episode failed: time, state, the features the controller used, the oracle's truth and
-the action.  Failures are classified as ``timeout``, ``wire lost``, ``collision``,
+why an episode failed: time, state, the features the controller used, the raw detection, the
+oracle's truth.  Failures are classified as ``timeout``, ``wire lost``, ``collision``,
 ``closed on nothing`` or ``limit reached``.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from .arm import ArmModel
 from .grasp import Features, GraspController, GraspState
-from .tracking import LineTracker
+from .tracking import LineTracker, TrackStatus
 
-__all__ = ["EpisodeResult", "run_episode", "features_from_oracle", "DepthFromRange"]
+__all__ = ["EpisodeResult", "run_episode", "features_from_oracle", "DepthFromRange",
+           "OracleSource", "DetectorSource", "PerturbedOracleSource", "REASONS"]
 
 WIRE_RADIUS_M = 0.008
+NO_WIRE_LAMBDA = 1000.0
+REASONS = ("grasped", "timeout", "wire lost", "collision", "closed on nothing", "limit reached")
 
 
 @dataclass
@@ -35,6 +50,10 @@ class EpisodeResult:
     transitions: list = field(default_factory=list)
     steps: list = field(default_factory=list)
     set: str = ""
+    start: dict = field(default_factory=dict)
+    config: dict = field(default_factory=dict)
+    retries: int = 0
+    stats: dict = field(default_factory=dict)
 
 
 def features_from_oracle(info: dict) -> Features:
@@ -44,7 +63,11 @@ def features_from_oracle(info: dict) -> Features:
 
 class DepthFromRange:
     """Depth to the wire's axis from the central rangefinder (plus one wire radius) when it
-    hits, else the last value (initially a prior)."""
+    hits within 1 m, else the last value (initially a prior).
+
+    The rangefinder rather than the wire's apparent width: the range is a direct measurement to
+    the wire's surface, good to a millimetre, while the width from a patch classifier's mask is
+    good to a patch (12 px, a third of the wire's width at the seated distance)."""
 
     def __init__(self, prior_m: float = 0.2):
         self.value = prior_m
@@ -56,50 +79,178 @@ class DepthFromRange:
         return self.value
 
 
+class OracleSource:
+    """Ground truth, straight to the controller."""
+
+    name = "oracle"
+
+    def reset(self, seed: int, dt: float, env=None) -> None:
+        pass
+
+    def __call__(self, obs: dict, info: dict) -> tuple[Features, dict | None]:
+        return features_from_oracle(info), None
+
+
+class _TrackedSource:
+    """A measurement of (found, θ, λ) per frame, through the tracker; depth from the range."""
+
+    name = "tracked"
+
+    def reset(self, seed: int, dt: float, env=None) -> None:
+        self.tracker = LineTracker(dt=dt)
+        self.depth = DepthFromRange()
+
+    def measure(self, obs: dict, info: dict) -> tuple[bool, float, float]:
+        raise NotImplementedError
+
+    def __call__(self, obs: dict, info: dict) -> tuple[Features, dict | None]:
+        found, th, la = self.measure(obs, info)
+        est = self.tracker.update(bool(found), th, la)
+        f = Features(est.valid, est.theta_deg, est.lambda_px, self.depth(obs),
+                     fresh=est.status is TrackStatus.TRACKING)
+        return f, {"found": bool(found), "theta_deg": float(th), "lambda_px": float(la)}
+
+
+class DetectorSource(_TrackedSource):
+    """A detector on every frame: ``detect(image)`` for vision methods; for the rangefinder
+    baseline ``detect(readings)`` with the env's readings reordered to ``beam_names``."""
+
+    def __init__(self, detector, name: str = "ahsl", beam_names: list[str] | None = None,
+                 obs_range_names: list[str] | None = None):
+        self.detector = detector
+        self.name = name
+        self._perm = None
+        if beam_names is not None:
+            where = {n: i for i, n in enumerate(obs_range_names or [])}
+            missing = [n for n in beam_names if n not in where]
+            if missing:
+                raise ValueError(f"the env has no rangefinder {missing[0]!r}")
+            self._perm = np.array([where[n] for n in beam_names])
+
+    def reset(self, seed: int, dt: float, env=None) -> None:
+        super().reset(seed, dt, env)
+        # vision methods disregard the robot's own gripper in view (the env's self mask)
+        self.ignore = getattr(env, "self_mask", None) if self._perm is None else None
+
+    def measure(self, obs: dict, info: dict) -> tuple[bool, float, float]:
+        if self._perm is None:
+            d = self.detector.detect(obs["image"], ignore=self.ignore)
+        else:
+            d = self.detector.detect(obs["range"][self._perm].astype(float))
+        return bool(d.found), float(d.theta_deg), float(d.lambda_px)
+
+
+class PerturbedOracleSource(_TrackedSource):
+    """The oracle's (θ, λ) with Gaussian noise (σ_θ deg, σ_λ px), a constant bias and frames
+    dropped with probability ``dropout``; drawn from a Generator seeded by the episode's seed
+    (and ``stream``), so the same episode gets the same errors."""
+
+    def __init__(self, sigma_theta_deg: float = 0.0, sigma_lambda_px: float = 0.0,
+                 dropout: float = 0.0, bias_theta_deg: float = 0.0,
+                 bias_lambda_px: float = 0.0, stream: int = 1):
+        self.sigma_theta_deg = float(sigma_theta_deg)
+        self.sigma_lambda_px = float(sigma_lambda_px)
+        self.dropout = float(dropout)
+        self.bias_theta_deg = float(bias_theta_deg)
+        self.bias_lambda_px = float(bias_lambda_px)
+        self.stream = int(stream)
+        self.name = "perturbed oracle"
+
+    def reset(self, seed: int, dt: float, env=None) -> None:
+        super().reset(seed, dt, env)
+        self.rng = np.random.default_rng([int(seed), 0x0E7707, self.stream])
+
+    def measure(self, obs: dict, info: dict) -> tuple[bool, float, float]:
+        noise = self.rng.normal(size=2)
+        drop = self.rng.uniform() < self.dropout
+        if not info["has_wire"] or drop:
+            return False, 0.0, NO_WIRE_LAMBDA
+        th = info["theta_deg"] + self.bias_theta_deg + self.sigma_theta_deg * noise[0]
+        la = info["lambda_px"] + self.bias_lambda_px + self.sigma_lambda_px * noise[1]
+        return True, float(th), float(la)
+
+
+def _classify(info: dict, ctl: GraspController) -> str:
+    if info.get("success"):
+        return "grasped"
+    if info.get("obstacle_contact"):
+        return "collision"
+    if ctl.limit_reached:
+        return "limit reached"
+    if ctl.state in (GraspState.VERIFY, GraspState.ABORT, GraspState.RETRY, GraspState.CLOSE):
+        return "closed on nothing"
+    if ctl.state is GraspState.SEARCH:
+        return "wire lost"
+    return "timeout"
+
+
 def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
-                record: bool = True) -> EpisodeResult:
-    """One episode with the oracle's features (``detector`` None) or a detector's."""
+                record: bool = True, *, source=None, set_name: str | None = None,
+                on_step: Callable[[dict, dict, dict], None] | None = None) -> EpisodeResult:
+    """One episode: the oracle's features (``detector`` and ``source`` None), a detector's
+    (``detector``: anything with ``detect(image)``), or any feature ``source``.
+
+    ``set_name`` fixes the episode's wire set (A or B; None: drawn from the seed).
+    ``on_step(obs, info, step)`` is called on every control step before the action is applied
+    (for videos); ``step`` is the recorded row.
+    """
     arm = arm or ArmModel()
+    if source is None:
+        source = OracleSource() if detector is None else DetectorSource(detector)
     t0 = time.perf_counter()
-    obs, info = env.reset(seed=seed)
-    set_name = str(info.get("set", ""))
-    ctl = GraspController(arm, env.seated_depth_m, dt=1.0 / env.metadata["render_fps"])
-    depth = DepthFromRange()
-    tracker = LineTracker(dt=ctl.dt)  # holds through short dropouts, rejects jumps
+    obs, info = env.reset(seed=seed, options={"set": set_name} if set_name else None)
+    start, config = dict(info.get("start", {})), dict(info.get("config", {}))
+    ep_set = str(info.get("set", ""))
+    dt = 1.0 / env.metadata["render_fps"]
+    ctl = GraspController(arm, env.seated_depth_m, dt=dt)
+    source.reset(seed, dt, env)
     steps = []
     t = 0.0
     term = trunc = False
+    n_wire = n_found = 0
+    err_th: list[float] = []
+    err_la: list[float] = []
     while not (term or trunc):
-        if detector is None:
-            f = features_from_oracle(info)
-        else:
-            d = detector.detect(obs["image"])
-            est = tracker.update(bool(d.found), d.theta_deg, d.lambda_px)
-            f = Features(est.valid, est.theta_deg, est.lambda_px, depth(obs))
+        f, raw = source(obs, info)
         qdot = ctl.act(obs["qpos"].astype(float), f, t)
-        action = env.action_from_velocity(qdot)
+        has = bool(info["has_wire"])
+        if has:
+            n_wire += 1
+            n_found += bool(raw["found"] if raw is not None else f.found)
+            if f.found:
+                err_th.append(abs(f.theta_deg - info["theta_deg"]))
+                err_la.append(abs(f.lambda_px - info["lambda_px"]))
+        step = {"t": round(t, 3), "state": ctl.state.value, "found": f.found,
+                "theta_deg": f.theta_deg, "lambda_px": f.lambda_px, "depth_m": f.depth_m,
+                "true_theta_deg": info["theta_deg"], "true_lambda_px": info["lambda_px"],
+                "true_depth_m": info["depth_m"], "has_wire": info["has_wire"]}
+        if raw is not None:
+            step.update(det_found=raw["found"], det_theta_deg=raw["theta_deg"],
+                        det_lambda_px=raw["lambda_px"])
         if record:
-            steps.append({"t": round(t, 3), "state": ctl.state.value, "found": f.found,
-                          "theta_deg": f.theta_deg, "lambda_px": f.lambda_px,
-                          "depth_m": f.depth_m, "true_theta_deg": info["theta_deg"],
-                          "true_lambda_px": info["lambda_px"], "true_depth_m": info["depth_m"],
-                          "has_wire": info["has_wire"]})
-        obs, reward, term, trunc, info = env.step(action)
+            steps.append(step)
+        if on_step is not None:
+            on_step(obs, info, step)
+        obs, reward, term, trunc, info = env.step(env.action_from_velocity(qdot))
         t = info["time_s"]
         if ctl.state is GraspState.ABORT:
             break
-    if info.get("success"):
-        reason = "grasped"
-    elif info.get("obstacle_contact"):
-        reason = "collision"
-    elif ctl.state in (GraspState.VERIFY, GraspState.ABORT, GraspState.RETRY):
-        reason = "closed on nothing"
-    elif ctl.state is GraspState.SEARCH:
-        reason = "wire lost"
-    else:
-        reason = "timeout"
+    if on_step is not None:
+        last = {"t": round(t, 3), "state": ctl.state.value, "found": False,
+                "theta_deg": 0.0, "lambda_px": NO_WIRE_LAMBDA, "depth_m": float("nan"),
+                "true_theta_deg": info["theta_deg"], "true_lambda_px": info["lambda_px"],
+                "true_depth_m": info["depth_m"], "has_wire": info["has_wire"],
+                "success": bool(info.get("success"))}
+        on_step(obs, info, last)
+    reason = _classify(info, ctl)
     final = {k: info.get(k) for k in ("theta_deg", "lambda_px", "depth_m", "seat_mm",
                                       "seat_deg", "groove_contact", "clamp_contact")}
+    stats = {
+        "found_rate": n_found / n_wire if n_wire else float("nan"),
+        "mean_abs_dtheta_deg": float(np.mean(err_th)) if err_th else float("nan"),
+        "mean_abs_dlambda_px": float(np.mean(err_la)) if err_la else float("nan"),
+    }
     return EpisodeResult(seed, bool(info.get("success")), reason, float(t),
                          time.perf_counter() - t0, final, list(ctl.transitions), steps,
-                         set=set_name)
+                         set=ep_set, start=start, config=config, retries=ctl.retries,
+                         stats=stats)

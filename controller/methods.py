@@ -12,10 +12,11 @@ from collections.abc import Iterator
 import numpy as np
 
 __all__ = ["METHODS", "TRAINABLE", "MethodError", "make_detector", "frame_inputs",
-           "range_readings", "default_model_path"]
+           "range_readings", "default_model_path", "make_loop_detector"]
 
 METHODS = ("ahsl", "hough", "hog-svm", "lbp-fcm", "rangefinder")
 TRAINABLE = ("ahsl", "hog-svm")
+LOOP_MIN_PATCHES = 12
 
 
 class MethodError(ValueError):
@@ -56,6 +57,30 @@ def make_detector(method: str, model: str | None = None, dataset=None):
         path = model if model is not None else default_model_path(method)
         return make_baseline(method, model=path)
     return make_baseline(method)
+
+
+def make_loop_detector(method: str, model: str | None = None):
+    """The detector of ``method`` for the closed loop: as :func:`make_detector`, and for the
+    rangefinder the robot model's beams and the camera's intrinsics (no data set needed).
+
+    The patch methods (ahsl, hog-svm) fit their line the loop's way: centred between the two
+    edge bands a near wire gives (``centre_pairs``), and at least ``LOOP_MIN_PATCHES`` patches
+    (the still-frame thresholds, chosen to keep false alarms off frames without a wire, would
+    drop most of a near wire's frames; in the loop the tracker's gate rejects a stray line).
+    """
+    if _check(method) in ("ahsl", "hog-svm"):
+        det = make_detector(method, model)
+        return det.with_params(centre_pairs=True, min_positives=LOOP_MIN_PATCHES,
+                               min_inliers=LOOP_MIN_PATCHES)
+    if method != "rangefinder":
+        return make_detector(method, model)
+    from detector.rangefinder import RangefinderDetector, RangefinderGeometry
+    from sim.labels import Intrinsics
+    from sim.scene import camera_fovy_deg, rangefinder_geometry
+
+    intr = Intrinsics(320, 240, camera_fovy_deg())
+    return RangefinderDetector(RangefinderGeometry.from_manifest(rangefinder_geometry()),
+                               f=intr.f, width=intr.width, height=intr.height)
 
 
 def default_model_path(method: str):

@@ -16,7 +16,7 @@ from . import filter as _filter
 from ._validate import DetectorError, as_gray_uint8, check_choice, check_int
 from .features import n_features, patch_features
 from .lbp import _lbp_codes
-from .line import fit_line, line_endpoints, theta_lambda_from_line
+from .line import centre_edge_pair, fit_line, line_endpoints, theta_lambda_from_line
 from .model import load_model_file, save_model_file
 from .patches import box_centres_uv, grid_boxes
 from .svm import RBFDecision
@@ -58,6 +58,7 @@ class Params:
     min_inliers: int = 4
     max_abs_theta_deg: float = 89.0
     class_weight_pos: float = 1.0  # the SVM's C for wire patches is C x this (class balance)
+    centre_pairs: bool = False  # centre the line between two edge bands (line.centre_edge_pair)
 
     def __post_init__(self):
         check_choice("filter", self.filter, _filter.MODES)
@@ -115,15 +116,30 @@ def detection_from_centres(
     max_abs_theta_deg: float = 89.0,
     c: float = float("nan"),
     rng=None,
+    centre_pairs: bool = False,
+    ignore=None,
 ) -> Detection:
     """RANSAC line through the wire patches' centres → :class:`Detection`, AHSL's rule.
 
     Found when there are at least ``min_positives`` centres, the line holds at least
     ``min_inliers`` of them and it is not (nearly) horizontal. ``rng`` seeds RANSAC (default 0).
+    ``centre_pairs``: centre the line between the wire's two edge bands
+    (:func:`detector.line.centre_edge_pair`). ``ignore``: an (H, W) bool mask of pixels to
+    disregard (e.g. the robot's own gripper in view); centres on it are dropped.
     """
     centres = np.asarray(centres_uv, dtype=np.float64).reshape(-1, 2)
+    if ignore is not None and len(centres):
+        mask = np.asarray(ignore, dtype=bool)
+        if mask.shape != tuple(shape[:2]):
+            raise DetectorError(f"ignore mask has shape {mask.shape}; the image is {shape[:2]}")
+        u = np.clip(np.rint(centres[:, 0]).astype(int), 0, mask.shape[1] - 1)
+        v = np.clip(np.rint(centres[:, 1]).astype(int), 0, mask.shape[0] - 1)
+        centres = centres[~mask[v, u]]
     rng = np.random.default_rng(0 if rng is None else rng)
     fit = fit_line(centres, threshold_px=threshold_px, iterations=iterations, rng=rng)
+    if centre_pairs and fit:
+        fit = centre_edge_pair(centres, fit, threshold_px=threshold_px, iterations=iterations,
+                               rng=rng)
     theta_lam = (
         theta_lambda_from_line(fit.point, fit.direction, shape, max_abs_theta_deg) if fit else None
     )
@@ -185,16 +201,17 @@ class Detector:
         return boxes, self.decision.decision(self.features(filt, codes, boxes)), filt.shape, c
 
     # -- the face ----------------------------------------------------------------------
-    def detect(self, image, *, rng=None) -> Detection:
+    def detect(self, image, *, rng=None, ignore=None) -> Detection:
         """Detect the wire in an (H, W) or (H, W, 3) uint8 frame.
 
         ``rng`` seeds RANSAC (default: a fixed seed 0, so a frame always gives the same
-        answer).
+        answer). ``ignore``: (H, W) bool, pixels whose patches are disregarded.
         """
         boxes, dec, shape, c = self.patch_decisions(image)
-        return self.detection_from_decisions(boxes, dec, shape, c, rng=rng)
+        return self.detection_from_decisions(boxes, dec, shape, c, rng=rng, ignore=ignore)
 
-    def detection_from_decisions(self, boxes, dec, shape, c=float("nan"), *, rng=None):
+    def detection_from_decisions(self, boxes, dec, shape, c=float("nan"), *, rng=None,
+                                 ignore=None):
         """Positive patches → RANSAC line → Detection (the thresholds applied)."""
         p = self.params
         return detection_from_centres(
@@ -202,6 +219,7 @@ class Detector:
             threshold_px=p.ransac_threshold_px, iterations=p.ransac_iterations,
             min_positives=p.min_positives, min_inliers=p.min_inliers,
             max_abs_theta_deg=p.max_abs_theta_deg, c=c, rng=rng,
+            centre_pairs=p.centre_pairs, ignore=ignore,
         )
 
     # -- persistence -------------------------------------------------------------------
@@ -231,7 +249,7 @@ def load(path=None) -> Detector:
     arrays, meta = load_model_file(path)
     try:
         raw = dict(meta["params"])
-        params = Params(**{k: raw[k] for k in Params.__dataclass_fields__})
+        params = Params(**{k: raw[k] for k in Params.__dataclass_fields__ if k in raw})
     except (TypeError, KeyError, ValueError) as exc:
         raise DetectorError(f"model file {path} has bad parameters ({exc}); retrain it") from None
     decision = RBFDecision.from_arrays(arrays, params.gamma)

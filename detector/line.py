@@ -144,6 +144,62 @@ def fit_line(
     return LineFit(True, point=point, direction=direction, inliers=mask)
 
 
+def centre_edge_pair(
+    points_uv,
+    fit: LineFit,
+    *,
+    threshold_px: float = 9.0,
+    max_separation_px: float = 60.0,
+    min_share: float = 0.3,
+    max_angle_deg: float = 5.0,
+    iterations: int | None = None,
+    rng=None,
+) -> LineFit:
+    """The wire's centre line when the patches lie along both of its edges.
+
+    A patch classifier fires where a patch holds the wire's edge; a wire wider than the RANSAC
+    band gives two parallel bands of positives, and RANSAC takes one of them, half a wire width
+    off the centre.  Among the points off ``fit``'s band (farther than ``threshold_px``, within
+    ``max_separation_px``), on each side, a second RANSAC line is sought; the better side is
+    taken if it holds at least ``min_share`` as many points as ``fit`` and runs within
+    ``max_angle_deg`` of it.  Then the result is the mid-line of the two (inliers: both bands).
+    Otherwise ``fit`` comes back unchanged.
+    """
+    if not fit:
+        return fit
+    pts = np.asarray(points_uv, dtype=np.float64).reshape(-1, 2)
+    nrm = np.array([-fit.direction[1], fit.direction[0]])
+    off = (pts - fit.point) @ nrm
+    best = None
+    for side in (1.0, -1.0):
+        cand = (~fit.inliers) & (side * off > threshold_px) & (side * off <= max_separation_px)
+        if cand.sum() < 2:
+            continue
+        g = fit_line(pts[cand], threshold_px=threshold_px / 2, iterations=iterations, rng=rng)
+        if not g or g.n_inliers < max(2, min_share * fit.n_inliers):
+            continue
+        cosang = abs(float(g.direction @ fit.direction))
+        if np.degrees(np.arccos(min(1.0, cosang))) > max_angle_deg:
+            continue
+        if best is None or g.n_inliers > best[0].n_inliers:
+            idx = np.flatnonzero(cand)[g.inliers]
+            best = (g, idx)
+    if best is None:
+        return fit
+    g, idx = best
+    d2 = g.direction if g.direction @ fit.direction >= 0 else -g.direction
+    direction = fit.direction + d2
+    direction = direction / np.hypot(*direction)
+    if direction[1] < 0:
+        direction = -direction
+    # the mid-line: halfway between the two lines, measured at fit's centroid
+    sep = float((g.point - fit.point) @ np.array([-direction[1], direction[0]]))
+    point = fit.point + 0.5 * sep * np.array([-direction[1], direction[0]])
+    inliers = fit.inliers.copy()
+    inliers[idx] = True
+    return LineFit(True, point=point, direction=direction, inliers=inliers)
+
+
 def theta_lambda_from_line(
     point, direction, shape: tuple[int, int], max_abs_theta_deg: float = MAX_ABS_THETA_DEG
 ) -> tuple[float, float] | None:

@@ -4,7 +4,7 @@ A thin shell over :class:`sim.frames.FrameMaker`'s scene (the same scene, light,
 sensor model as data sets A and B): each episode draws a :class:`~sim.config.FrameConfig` from
 ``self.np_random`` (lighting, wire age, obstacles, distractors, sensor) and the arm's start
 relative to the wire (camera 120 to 300 mm below it, lateral ±80 mm, angle ±35 degrees; in one
-episode in ten the wire starts out of view, 150 to 250 mm to the side).
+episode in ten the wire starts out of view, 43 to 62 degrees to the side of the optical axis;
 
 - Physics at 500 Hz, camera and control at 20 Hz (25 physics steps per ``step``).
 - Action: joint-velocity targets, one per actuated joint in actuator order, normalised to
@@ -106,11 +106,15 @@ class GroundWireGraspEnv(gym.Env):
         self._obstacle_bodies = {sc.parkable["damper"], sc.parkable["clamp"],
                                  sc.parkable["chassis"]}
         self.seated_depth_m = self._seated_depth()
+        #: names of the readings in ``obs["range"]``, in order (the robot model's sensor names)
+        self.range_names = (["range"] if sc.range_sensor is not None else []) + [
+            n.removeprefix(ARM_PREFIX) for n in sc.fan_names]
         self._ready_qpos = sc.home_qpos.copy()
         for joint, value in READY_POSTURE.items():
             self._ready_qpos[m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, joint)]] = value
         self._cfg = None
         self._image = None
+        self.self_mask = np.zeros((self._maker.opts.height, self._maker.opts.width), bool)
 
     # ------------------------------------------------------------------ helpers
     def _numeric(self, name: str) -> float:
@@ -129,21 +133,33 @@ class GroundWireGraspEnv(gym.Env):
         mujoco.mj_camlight(m, d)
         return float(np.linalg.norm(d.site_xpos[self._groove_site] - d.cam_xpos[sc.camera_id]))
 
-    def _start_pose(self, rng: np.random.Generator) -> np.ndarray:
-        """The camera's start pose (MuJoCo convention, 4x4): below the wire, looking up."""
-        below = rng.uniform(0.12, 0.30)
-        if rng.uniform() < self.no_view_fraction:
-            lateral = rng.uniform(0.15, 0.25) * rng.choice([-1.0, 1.0])
-        else:
+    def _start_pose(self, rng: np.random.Generator) -> tuple[np.ndarray, dict]:
+        """The camera's start pose (MuJoCo convention, 4x4): below the wire, looking up; and
+        its parameters.
+
+        Out-of-view starts are 120 to 200 mm below the wire and far enough to the side that
+        the wire lies at least 43 degrees off the optical axis (the half field of view across
+        the image is 37.6 degrees), at most 230 mm: within the arm's reach with the optical
+        axis kept vertical (a 0.3 m drop and a 0.2 m side step at once is not).
+        """
+        in_view = not rng.uniform() < self.no_view_fraction
+        if in_view:
+            below = rng.uniform(0.12, 0.30)
             lateral = rng.uniform(-0.08, 0.08)
-        angle = np.radians(rng.uniform(-35.0, 35.0))
+        else:
+            below = rng.uniform(0.12, 0.20)
+            lateral = rng.uniform(0.93 * below + 0.02, 0.23) * rng.choice([-1.0, 1.0])
+        angle_deg = rng.uniform(-35.0, 35.0)
+        angle = np.radians(angle_deg)
         along = np.array([np.cos(angle), np.sin(angle), 0.0])  # image "up" (camera +y)
         z_cam = np.array([0.0, 0.0, -1.0])  # MuJoCo cameras look along -z: up
         x_cam = np.cross(along, z_cam)
         T = np.eye(4)
         T[:3, :3] = np.stack([x_cam, along, z_cam], axis=1)
         T[:3, 3] = [0.0, lateral, WIRE_HEIGHT_M - below]
-        return T
+        params = {"start_below_m": float(below), "start_lateral_m": float(lateral),
+                  "start_angle_deg": float(angle_deg), "start_in_view": bool(in_view)}
+        return T, params
 
     def _oracle(self, seg: np.ndarray, T: np.ndarray) -> dict:
         sc = self._maker.scene
@@ -187,11 +203,21 @@ class GroundWireGraspEnv(gym.Env):
         ang = np.degrees(np.arccos(np.clip(abs(ax @ direction), -1, 1)))
         return 1000.0 * float(dist), float(ang)
 
+    def _self_mask(self) -> np.ndarray:
+        """(H, W) bool: where the robot's own gripper is in view (the clamp open), grown by
+        2 px.  The gripper is rigid on the camera, so this holds for the whole episode but
+        for the clamp lever while it closes; detectors may disregard these pixels."""
+        import cv2
+
+        seg = self._seg
+        own = np.isin(seg, np.fromiter(self._arm_geoms, dtype=np.int64))
+        return cv2.dilate(own.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+
     def _observe(self) -> tuple[dict, dict]:
         sc = self._maker.scene
         d = sc.data
         image, seg, T = self._maker.render_camera(self._cfg)
-        self._image = image
+        self._image, self._seg = image, seg
         central, fan = sc.rangefinder_readings()
         readings = np.concatenate([[central], fan]) if sc.range_sensor is not None else fan
         obs = {
@@ -207,7 +233,10 @@ class GroundWireGraspEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         rng = self.np_random
-        set_name = self.wire_set or SETS[int(rng.integers(len(SETS)))]
+        drawn = SETS[int(rng.integers(len(SETS)))]  # drawn always: the same draws follow
+        set_name = (options or {}).get("set") or self.wire_set or drawn
+        if set_name not in SETS:
+            raise ValueError(f"options['set'] must be one of {SETS}, got {set_name!r}")
         cfg = self._maker.sample(rng, set_name)
         cfg.obstacle_x_m = float(np.sign(cfg.obstacle_x_m) * rng.uniform(0.5, 0.7))
         cfg.look_x_m = 0.0
@@ -216,14 +245,16 @@ class GroundWireGraspEnv(gym.Env):
         m, d = sc.model, sc.data
         self._maker.apply_world(cfg)
         mujoco.mj_resetData(m, d)
-        sc.set_camera_pose(self._start_pose(rng), self._ready_qpos)
+        T_start, start = self._start_pose(rng)
+        sc.set_camera_pose(T_start, self._ready_qpos)
         self._q_ref = d.qpos[self._qadr].copy()
         d.ctrl[:] = self._q_ref
         mujoco.mj_forward(m, d)
         self._t = 0.0
         self._held = 0.0
         obs, oracle = self._observe()
-        info = {**oracle, "set": set_name, "config": cfg.row()}
+        self.self_mask = self._self_mask()
+        info = {**oracle, "set": set_name, "start": start, "config": cfg.row()}
         return obs, info
 
     def step(self, action):

@@ -215,6 +215,7 @@ class HogSvmParams:
     min_inliers: int = 4
     max_abs_theta_deg: float = 89.0
     class_weight_pos: float = 1.0
+    centre_pairs: bool = False
 
     def __post_init__(self):
         check_int("m", self.m, 4, 128)
@@ -267,12 +268,14 @@ class HogSvmDetector:
             return boxes, np.full(len(boxes), -np.inf), gray.shape
         return boxes, self.decision.decision(self.features(gray, boxes)), gray.shape
 
-    def detect(self, image, *, rng=None) -> Detection:
-        """Detect the wire in an (H, W) or (H, W, 3) uint8 frame (``rng`` seeds RANSAC)."""
+    def detect(self, image, *, rng=None, ignore=None) -> Detection:
+        """Detect the wire in an (H, W) or (H, W, 3) uint8 frame (``rng`` seeds RANSAC;
+        ``ignore``: (H, W) bool, pixels whose patches are disregarded)."""
         boxes, dec, shape = self.patch_decisions(image)
-        return self._from_decisions(boxes, dec, shape, rng=rng)
+        return self._from_decisions(boxes, dec, shape, rng=rng, ignore=ignore)
 
-    def _from_decisions(self, boxes, dec, shape, *, rng=None, loose: bool = False) -> Detection:
+    def _from_decisions(self, boxes, dec, shape, *, rng=None, loose: bool = False,
+                        ignore=None) -> Detection:
         p = self.params
         return detection_from_centres(
             box_centres_uv(boxes[dec > 0], p.m),
@@ -284,6 +287,8 @@ class HogSvmDetector:
             min_inliers=2 if loose else p.min_inliers,
             max_abs_theta_deg=p.max_abs_theta_deg,
             rng=rng,
+            centre_pairs=p.centre_pairs,
+            ignore=ignore,
         )
 
     def with_params(self, **changes) -> HogSvmDetector:
@@ -301,10 +306,12 @@ class HogSvmDetector:
 def load_hog_svm(path) -> HogSvmDetector:
     """Load a model written by :meth:`HogSvmDetector.save`; DetectorError naming the file."""
     arrays, meta = load_model_file(path, method=METHOD,
-                                   param_keys=tuple(HogSvmParams.__dataclass_fields__))
+                                   param_keys=tuple(k for k in HogSvmParams.__dataclass_fields__
+                                                    if k != "centre_pairs"))
     raw = meta.get("params")
     try:
-        params = HogSvmParams(**{k: raw[k] for k in HogSvmParams.__dataclass_fields__})
+        params = HogSvmParams(**{k: raw[k] for k in HogSvmParams.__dataclass_fields__
+                                  if k in raw})
     except (TypeError, KeyError, ValueError) as exc:
         raise DetectorError(f"model file {path} has bad parameters ({exc}); retrain it") from None
     sv, dc = arrays["support_vectors"], arrays["dual_coef"]

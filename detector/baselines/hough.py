@@ -147,8 +147,9 @@ class HoughDetector:
         i, j = np.unravel_index(int(np.argmax(score)), score.shape)
         return int(i), int(j)
 
-    def detect(self, image, *, rng=None) -> Detection:
-        """Detect the wire in an (H, W) or (H, W, 3) uint8 frame (``rng`` is unused)."""
+    def detect(self, image, *, rng=None, ignore=None) -> Detection:
+        """Detect the wire in an (H, W) or (H, W, 3) uint8 frame (``rng`` is unused;
+        ``ignore``: (H, W) bool, segments with their midpoint on it are disregarded)."""
         del rng  # deterministic: no random step
         gray = as_gray_uint8(image)
         shape = gray.shape
@@ -156,6 +157,9 @@ class HoughDetector:
             return Detection(False)
         seg = self.segments(gray)
         mids = (seg[:, :2] + seg[:, 2:]) / 2.0
+        if ignore is not None and len(seg):
+            keep = ~_on_mask(ignore, mids, shape)
+            seg, mids = seg[keep], mids[keep]
         common = dict(n_patches=0, n_positives=len(seg), centres_uv=mids)
         pair = self.best_pair(seg)
         if pair is None:
@@ -188,3 +192,13 @@ class HoughDetector:
             endpoints_uv=line_endpoints(point, direction, shape),
             **common,
         )
+
+
+def _on_mask(mask, points_uv: np.ndarray, shape) -> np.ndarray:
+    """Which points (K, 2) in (u, v) fall on the (H, W) bool ``mask``."""
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != tuple(shape[:2]):
+        raise DetectorError(f"ignore mask has shape {mask.shape}; the image is {shape[:2]}")
+    u = np.clip(np.rint(points_uv[:, 0]).astype(int), 0, mask.shape[1] - 1)
+    v = np.clip(np.rint(points_uv[:, 1]).astype(int), 0, mask.shape[0] - 1)
+    return mask[v, u]

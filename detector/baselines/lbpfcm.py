@@ -200,10 +200,11 @@ class LbpFcmDetector:
             p["ransac_threshold_px"] = 2.0 * stride(int(p["m"]))
         self.params = p
 
-    def detect(self, image, *, rng=None) -> Detection:
+    def detect(self, image, *, rng=None, ignore=None) -> Detection:
         """Detect the wire in an (H, W) or (H, W, 3) uint8 frame.
 
         ``rng`` seeds the FCM initialisation and RANSAC (default: seed 0, deterministic).
+        ``ignore``: (H, W) bool, patches centred on it are left out of the line fit.
         """
         p = self.params
         m = int(p["m"])
@@ -220,9 +221,14 @@ class LbpFcmDetector:
         _, U, _ = fuzzy_cmeans(Z, 2, float(p["fcm_m"]), max_iter=int(p["fcm_max_iter"]),
                                tol=float(p["fcm_tol"]), rng=rng)  # fmt: skip
         centres_all = box_centres_uv(boxes, m)
+        usable = np.ones(n, dtype=bool)
+        if ignore is not None:
+            from .hough import _on_mask
+
+            usable = ~_on_mask(ignore, centres_all, shape)
         best = None
         for k in range(2):
-            members = U[:, k] > float(p["member_threshold"])
+            members = (U[:, k] > float(p["member_threshold"])) & usable
             pts = centres_all[members]
             fit = fit_line(pts, threshold_px=float(p["ransac_threshold_px"]),
                            iterations=p["ransac_iterations"], rng=rng)  # fmt: skip

@@ -1,0 +1,291 @@
+"""Many closed-loop episodes: the same seeds for every feature source, in one process or many.
+
+Episode ``i`` of a run with seed ``S`` plays env seed ``S + i`` under set A's conditions when
+``i`` is even and set B's when it is odd, whatever the feature source and the number of
+workers: every method meets the same randomised episodes, and a run with 2 workers gives the
+same rows as one with 1 (the rows are returned in episode order; only wall times differ).
+
+Each worker process makes its own env (and so its own renderer) when its first episode comes,
+and keeps it for the next ones.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import multiprocessing as mp
+import statistics
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+__all__ = ["SourceSpec", "EpisodeTask", "episode_tasks", "EpisodeRunner", "run_tasks",
+           "summarise", "write_csv", "validate_spec", "summary_table", "CSV_HEAD"]
+
+SETS = ("A", "B")
+
+
+@dataclass(frozen=True)
+class SourceSpec:
+    """Where an episode's features come from.
+
+    ``features``: ``oracle`` (ground truth, straight), ``detector`` (``method``, with ``model``
+    for trained methods; None: the bundled model) or ``perturbed`` (the oracle's θ/λ with the
+    given error, through the same tracker and range depth as a detector).
+    """
+
+    features: str = "oracle"
+    method: str = "ahsl"
+    model: str | None = None
+    sigma_theta_deg: float = 0.0
+    sigma_lambda_px: float = 0.0
+    dropout: float = 0.0
+    bias_theta_deg: float = 0.0
+    bias_lambda_px: float = 0.0
+
+    def __post_init__(self):
+        if self.features not in ("oracle", "detector", "perturbed"):
+            raise ValueError(f"features must be oracle, detector or perturbed, not "
+                             f"{self.features!r}")
+
+    @property
+    def label(self) -> str:
+        if self.features == "oracle":
+            return "oracle"
+        if self.features == "detector":
+            return self.method
+        parts = []
+        if self.sigma_theta_deg or self.sigma_lambda_px:
+            parts.append(f"noise {self.sigma_theta_deg:g} deg / {self.sigma_lambda_px:g} px")
+        if self.dropout:
+            parts.append(f"dropout {self.dropout:g}")
+        if self.bias_theta_deg or self.bias_lambda_px:
+            parts.append(f"bias {self.bias_theta_deg:g} deg / {self.bias_lambda_px:g} px")
+        return "oracle, " + ", ".join(parts) if parts else "oracle, tracked"
+
+
+@dataclass(frozen=True)
+class EpisodeTask:
+    index: int
+    seed: int
+    set: str
+    spec: SourceSpec
+    keep_steps: bool = False
+
+
+def episode_tasks(n: int, seed: int, spec: SourceSpec, *, sets: tuple[str, ...] = SETS,
+                  keep_steps: bool = False) -> list[EpisodeTask]:
+    """Episodes 0..n-1: env seed ``seed + i``, set ``sets[i % len(sets)]``."""
+    return [EpisodeTask(i, seed + i, sets[i % len(sets)], spec, keep_steps) for i in range(n)]
+
+
+def validate_spec(spec: SourceSpec) -> None:
+    """Load what the spec needs (a model file) in this process, so that a bad model is one
+    clear error before any worker starts."""
+    if spec.features == "detector":
+        _make_detector(spec)
+
+
+def _make_detector(spec: SourceSpec):
+    from .methods import make_loop_detector
+
+    return make_loop_detector(spec.method, spec.model)
+
+
+class EpisodeRunner:
+    """One env (one renderer), the arm model and the detectors, reused across episodes."""
+
+    def __init__(self):
+        import gymnasium as gym
+
+        import sim
+
+        from .arm import ArmModel
+
+        self.env = gym.make(sim.ENV_ID).unwrapped
+        self.arm = ArmModel()
+        self._detectors: dict = {}
+
+    def source(self, spec: SourceSpec):
+        from .loop import DetectorSource, OracleSource, PerturbedOracleSource
+
+        if spec.features == "oracle":
+            return OracleSource()
+        if spec.features == "perturbed":
+            return PerturbedOracleSource(spec.sigma_theta_deg, spec.sigma_lambda_px,
+                                         spec.dropout, spec.bias_theta_deg, spec.bias_lambda_px)
+        key = (spec.method, spec.model)
+        if key not in self._detectors:
+            self._detectors[key] = _make_detector(spec)
+        det = self._detectors[key]
+        if spec.method == "rangefinder":
+            return DetectorSource(det, spec.method, beam_names=list(det.geometry.names),
+                                  obs_range_names=self.env.range_names)
+        return DetectorSource(det, spec.method)
+
+    def run(self, task: EpisodeTask, on_step=None) -> tuple[dict, list]:
+        from .loop import run_episode
+
+        res = run_episode(self.env, task.seed, arm=self.arm, source=self.source(task.spec),
+                          set_name=task.set, record=task.keep_steps, on_step=on_step)
+        return episode_row(task, res), res.steps
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def _fmt(x, nd=3):
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return ""
+    return round(float(x), nd)
+
+
+def episode_row(task: EpisodeTask, res) -> dict:
+    """The CSV row of one episode: who, what was drawn, what happened, how well."""
+    f = res.final
+    spec = task.spec
+    row = {
+        "episode": task.index, "seed": task.seed, "set": res.set, "features": spec.features,
+        "method": spec.method if spec.features == "detector" else "", "source": spec.label,
+        "success": int(res.success), "reason": res.reason,
+        "time_to_grasp_s": _fmt(res.time_s, 2) if res.success else "",
+        "sim_time_s": _fmt(res.time_s, 2), "wall_s": _fmt(res.wall_s, 2),
+        "realtime_factor": _fmt(res.time_s / res.wall_s if res.wall_s > 0 else float("nan"), 3),
+        "retries": res.retries,
+        "found_rate": _fmt(res.stats.get("found_rate")),
+        "mean_abs_dtheta_deg": _fmt(res.stats.get("mean_abs_dtheta_deg")),
+        "mean_abs_dlambda_px": _fmt(res.stats.get("mean_abs_dlambda_px")),
+        "final_theta_deg": _fmt(f.get("theta_deg")), "final_lambda_px": _fmt(f.get("lambda_px")),
+        "final_depth_mm": _fmt(1000 * f["depth_m"] if f.get("depth_m") is not None else None, 1),
+        "seat_mm": _fmt(f.get("seat_mm"), 2), "seat_deg": _fmt(f.get("seat_deg"), 2),
+        "last_transition": res.transitions[-1].reason if res.transitions else "",
+        "transitions": " | ".join(f"{t.time_s:.2f}s {t.target.value}: {t.reason}"
+                                  for t in res.transitions),
+    }
+    for k, v in {**res.start, **res.config}.items():
+        if k not in row:
+            row[k] = _fmt(v, 4) if isinstance(v, float) else v
+    return row
+
+
+CSV_HEAD = ("episode", "seed", "set", "features", "method", "source", "success", "reason",
+            "time_to_grasp_s")
+
+_RUNNER: EpisodeRunner | None = None
+
+
+def _worker_run(task: EpisodeTask) -> tuple[dict, list]:
+    global _RUNNER
+    if _RUNNER is None:
+        _RUNNER = EpisodeRunner()
+    return _RUNNER.run(task)
+
+
+def run_tasks(tasks: list[EpisodeTask], *, workers: int = 1, progress: bool = True,
+              desc: str = "grasp", runner: EpisodeRunner | None = None,
+              ray_address: str | None = None) -> list[tuple[dict, list]]:
+    """Play every task; (row, steps) in task order.  ``workers`` > 1 spreads them over
+    processes, ``ray_address`` over a Ray cluster's workers."""
+    from tqdm import tqdm
+
+    for spec in {t.spec for t in tasks}:
+        validate_spec(spec)
+    bar = tqdm(total=len(tasks), desc=desc, unit="episode", disable=not progress)
+    out: list[tuple[dict, list]] = []
+
+    def note(item):
+        out.append(item)
+        ok = sum(r["success"] for r, _ in out)
+        bar.set_postfix_str(f"grasped {ok}/{len(out)}")
+        bar.update(1)
+
+    try:
+        if ray_address is not None:
+            from .distributed import ray_map
+
+            for item in ray_map(_worker_run, tasks, ray_address):
+                note(item)
+        elif workers <= 1 or len(tasks) <= 1:
+            own = runner is None
+            runner = runner or EpisodeRunner()
+            try:
+                for task in tasks:
+                    note(runner.run(task))
+            finally:
+                if own:
+                    runner.close()
+        else:
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(min(workers, len(tasks))) as pool:
+                for item in pool.imap(_worker_run, tasks, chunksize=1):
+                    note(item)
+    finally:
+        bar.close()
+    return out
+
+
+def summarise(rows: list[dict]) -> dict:
+    """The figures of a run: success rate, time to grasp, failure reasons, real-time factor."""
+    from .loop import REASONS
+
+    n = len(rows)
+    ok = [r for r in rows if r["success"]]
+    times = [float(r["time_to_grasp_s"]) for r in ok]
+    rtf = [float(r["realtime_factor"]) for r in rows if r["realtime_factor"] != ""]
+    reasons = {k: sum(r["reason"] == k for r in rows) for k in REASONS}
+    by_set = {}
+    for s in sorted({r["set"] for r in rows}):
+        sr = [r for r in rows if r["set"] == s]
+        by_set[s] = {"episodes": len(sr), "successes": sum(r["success"] for r in sr),
+                     "success_rate": sum(r["success"] for r in sr) / len(sr)}
+    found = [float(r["found_rate"]) for r in rows if r["found_rate"] != ""]
+    return {
+        "episodes": n, "successes": len(ok), "success_rate": len(ok) / n if n else float("nan"),
+        "median_time_to_grasp_s": statistics.median(times) if times else float("nan"),
+        "failures": {k: v for k, v in reasons.items() if k != "grasped" and v},
+        "by_set": by_set,
+        "realtime_factor_median": statistics.median(rtf) if rtf else float("nan"),
+        "realtime_factor_min": min(rtf) if rtf else float("nan"),
+        "found_rate_mean": sum(found) / len(found) if found else float("nan"),
+        "failed_seeds": [r["seed"] for r in rows if not r["success"]],
+    }
+
+
+def summary_table(label: str, s: dict) -> str:
+    fails = ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "none"
+    sets = ", ".join(f"{k} {v['successes']}/{v['episodes']}" for k, v in s["by_set"].items())
+    med = s["median_time_to_grasp_s"]
+    lines = [
+        f"{'source':<10} {'episodes':>8} {'grasped':>8} {'rate':>6} {'median t':>9} {'RTF':>5}",
+        f"{label:<10} {s['episodes']:>8} {s['successes']:>8} {s['success_rate']:>6.3f} "
+        f"{(f'{med:.2f} s' if math.isfinite(med) else '-'):>9} "
+        f"{s['realtime_factor_median']:>5.2f}",
+        f"by set: {sets}; failures: {fails}",
+    ]
+    return "\n".join(lines)
+
+
+def write_csv(rows: list[dict], path: str | Path) -> Path:
+    """All rows (the union of their columns, in first-seen order), written atomically."""
+    from sim.dataset import atomic_write_bytes
+
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow(r)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, buf.getvalue().encode())
+    return path
+
+
+def spec_dict(spec: SourceSpec) -> dict:
+    return {**asdict(spec), "label": spec.label}
+
+
+def perturbed(**errors) -> SourceSpec:
+    return replace(SourceSpec(features="perturbed"), **errors)
