@@ -1,9 +1,10 @@
 """The grasp state machine: from the wire's image line (θ, λ) and a depth to joint velocities.
 
-States: SEARCH (no wire in view: sweep the camera sideways along its image x axis, at its
-depth and orientation, out to +-search_span_m and back), ALIGN (servo λ and θ to zero at constant
-depth), APPROACH (servo λ, θ and the depth to a little inside the seated depth, so the wire
-presses into the groove), CLOSE (close the clamp), VERIFY (hold it closed while the env checks
+States: SEARCH (no wire in view: back off along the optical axis, then sweep the camera sideways
+along its image x axis, out to +-search_span_m and back), ALIGN (servo λ and θ to zero with the
+wire at least ``align_depth_m`` away: the open clamp lever stands 0.18 m out from the camera, to
+the side, and must not sweep into the wire), APPROACH (servo λ, θ and the depth to a little
+inside the seated depth, so the wire presses into the groove), CLOSE (close the clamp), VERIFY (hold it closed while the env checks
 the grasp), then RETRY (back off and align again) or ABORT.  Every transition is logged with its
 reason.
 
@@ -79,6 +80,9 @@ class GraspController:
     max_retries: int = 2
     search_speed: float = 0.1  # m/s of the camera's sideways sweep while searching
     search_span_m: float = 0.22  # the sweep reaches this far either side of the start
+    search_backoff_m: float = 0.06
+    align_depth_m: float = 0.2  # ALIGN keeps the wire at least this far (clear of the lever)
+    align_stall_s: float = 4.0  # ALIGN gives up when it has not improved for this long
     stall_s: float = 2.0  # APPROACH gives up when the depth has not shrunk by stall_m in this
     stall_m: float = 0.001
     transitions: list[Transition] = field(default_factory=list)
@@ -94,6 +98,7 @@ class GraspController:
         self._best_depth = np.inf
         self._best_t = 0.0
         self.limit_reached = False
+        self._align_best: tuple[float, float] | None = None
         self._servo = np.array([self.arm.q_index[j] for j in SERVO_JOINTS])
         self._clamp = self.arm.q_index["clamp"]
 
@@ -105,6 +110,8 @@ class GraspController:
         if target is not self.state:
             self.transitions.append(Transition(t, self.state, target, reason))
             self.state = target
+            if target is GraspState.ALIGN:
+                self._align_best = None
             self._since = t
 
     def _solve(self, q: np.ndarray, Js: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -116,13 +123,21 @@ class GraspController:
         qdot[self._servo] = sol.qdot
         return qdot
 
+    def _progress(self, t: float, cost: float | None) -> bool:
+        """Track ALIGN's progress; True when ``cost`` has not dropped by 1 in align_stall_s."""
+        if cost is None or self._align_best is None or cost < self._align_best[0] - 1.0:
+            self._align_best = (np.inf if cost is None else cost, t)
+            return False
+        return t - self._align_best[1] > self.align_stall_s
+
     def _start_axis(self, q: np.ndarray) -> np.ndarray:
         """The start direction of the optical axis, in the current camera frame (CV)."""
         return self.arm.T_world_camera_cv(q).rotation.T @ self._R0[:, 2]
 
     def _search_qdot(self, q: np.ndarray) -> np.ndarray:
-        """Sweep sideways along the start frame's x axis (across the wire's usual direction)
-        at the start depth and orientation, reversing at +-search_span_m."""
+        """Back off ``search_backoff_m`` along the start axis, then sweep sideways along the
+        start frame's x axis (across the wire's usual direction) at that depth and the start
+        orientation, reversing at +-search_span_m."""
         T = self.arm.T_world_camera_cv(q)
         off = T.rotation.T @ (T.translation - self._p0)  # displacement, current camera frame
         side = float((T.translation - self._p0) @ self._R0[:, 0])
@@ -131,15 +146,25 @@ class GraspController:
         z0 = self._start_axis(q)
         x0 = T.rotation.T @ self._R0[:, 0]
         z_move = T.rotation.T @ self._R0[:, 2]
-        lin = self._sweep * self.search_speed * x0 - 2.0 * (off @ z_move) * z_move
+        # first back off along the start axis (the open clamp lever stands 0.18 m out from the
+        # camera, to one side: sweeping sideways near the wire would swing it into the wire),
+        # then sweep
+        back = float(off @ z_move) + self.search_backoff_m
+        sweep = self._sweep * self.search_speed if abs(back) < 0.01 else 0.0
+        lin = sweep * x0 - 2.0 * back * z_move
         Jc = self.arm.camera_jacobian_cv(q)[:, self._servo]
         v = np.concatenate([lin, self.gains[3] * np.array([-z0[1], z0[0]])])
         return self._solve(q, Jc[:5], v)
 
-    def _servo_qdot(self, q: np.ndarray, f: Features, depth_target: float | None) -> np.ndarray:
+    def _servo_qdot(self, q: np.ndarray, f: Features, depth_target: float | None,
+                    hold_line: bool = False) -> np.ndarray:
+        """Servo (λ, θ) to zero and the depth to ``depth_target`` (None: hold it); with
+        ``hold_line`` only the depth moves (λ and θ held where they are)."""
         a = self.arm
         task = WireServoTask(depth_target_m=depth_target if depth_target else f.depth_m)
         e = task.error(f.theta_deg, f.lambda_px, f.depth_m)
+        if hold_line:
+            e = e * np.array([0.0, 0.0, 1.0])
         L = task.jacobian(f.theta_deg, f.lambda_px, f.depth_m)
         Jc = a.camera_jacobian_cv(q)[:, self._servo]
         z_des = self._start_axis(q)
@@ -173,17 +198,27 @@ class GraspController:
         if s in (GraspState.ALIGN, GraspState.APPROACH) and not f.fresh:
             return qdot  # a held estimate: stand still until the next measurement
         if s is GraspState.ALIGN:
+            if f.depth_m < self.align_depth_m - 0.01 and abs(f.lambda_px) >= self.align_px:
+                # too near to move sideways: first straight back along the line of sight
+                self._progress(t, None)
+                return self._servo_qdot(q, f, self.align_depth_m, hold_line=True)
+            if self._progress(t, abs(f.lambda_px) + 10.0 * abs(f.theta_deg)):
+                self.limit_reached = True
+                self._go(GraspState.ABORT, t,
+                         f"alignment stalled at lambda {f.lambda_px:.1f} px, theta "
+                         f"{f.theta_deg:.1f} deg: a joint limit or the arm's reach")
+                return qdot
             if abs(f.lambda_px) < self.align_px and abs(f.theta_deg) < self.align_deg:
                 self._go(GraspState.APPROACH, t,
                          f"aligned: lambda {f.lambda_px:.1f} px, theta {f.theta_deg:.1f} deg")
                 self._best_depth, self._best_t = f.depth_m, t
                 s = self.state
             else:
-                return self._servo_qdot(q, f, None)
+                return self._servo_qdot(q, f, max(f.depth_m, self.align_depth_m))
         if s is GraspState.APPROACH:
             if abs(f.lambda_px) > self.realign_px:
                 self._go(GraspState.ALIGN, t, f"drifted: lambda {f.lambda_px:.1f} px")
-                return self._servo_qdot(q, f, None)
+                return self._servo_qdot(q, f, max(f.depth_m, self.align_depth_m))
             if (abs(f.depth_m - self.seated_depth_m) < self.close_depth_m
                     and abs(f.lambda_px) < self.close_px and abs(f.theta_deg) < self.close_deg):
                 self._go(GraspState.CLOSE, t, f"seated: depth {f.depth_m * 1000:.1f} mm")

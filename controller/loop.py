@@ -223,7 +223,9 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
         step = {"t": round(t, 3), "state": ctl.state.value, "found": f.found,
                 "theta_deg": f.theta_deg, "lambda_px": f.lambda_px, "depth_m": f.depth_m,
                 "true_theta_deg": info["theta_deg"], "true_lambda_px": info["lambda_px"],
-                "true_depth_m": info["depth_m"], "has_wire": info["has_wire"]}
+                "true_depth_m": info["depth_m"], "has_wire": info["has_wire"],
+                "qpos": obs["qpos"].tolist(), "qvel": obs["qvel"].tolist(),
+                "qdot_cmd": qdot.tolist()}
         if raw is not None:
             step.update(det_found=raw["found"], det_theta_deg=raw["theta_deg"],
                         det_lambda_px=raw["lambda_px"])

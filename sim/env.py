@@ -4,7 +4,7 @@ A thin shell over :class:`sim.frames.FrameMaker`'s scene (the same scene, light,
 sensor model as data sets A and B): each episode draws a :class:`~sim.config.FrameConfig` from
 ``self.np_random`` (lighting, wire age, obstacles, distractors, sensor) and the arm's start
 relative to the wire (camera 120 to 300 mm below it, lateral ±80 mm, angle ±35 degrees; in one
-episode in ten the wire starts out of view, 43 to 62 degrees to the side of the optical axis;
+episode in ten the wire starts out of view, 42 to 47 degrees to the side of the optical axis);
 
 - Physics at 500 Hz, camera and control at 20 Hz (25 physics steps per ``step``).
 - Action: joint-velocity targets, one per actuated joint in actuator order, normalised to
@@ -137,18 +137,19 @@ class GroundWireGraspEnv(gym.Env):
         """The camera's start pose (MuJoCo convention, 4x4): below the wire, looking up; and
         its parameters.
 
-        Out-of-view starts are 120 to 200 mm below the wire and far enough to the side that
-        the wire lies at least 43 degrees off the optical axis (the half field of view across
-        the image is 37.6 degrees), at most 230 mm: within the arm's reach with the optical
-        axis kept vertical (a 0.3 m drop and a 0.2 m side step at once is not).
+        Out-of-view starts are 120 to 150 mm below the wire and to the side, with the wire 42
+        to 47 degrees off the optical axis (the half field of view across the image is 37.6
+        degrees): 108 to 160 mm.  Farther, the arm cannot always align with the optical axis
+        kept vertical (its wrist meets the forearm).
         """
         in_view = not rng.uniform() < self.no_view_fraction
         if in_view:
             below = rng.uniform(0.12, 0.30)
             lateral = rng.uniform(-0.08, 0.08)
         else:
-            below = rng.uniform(0.12, 0.20)
-            lateral = rng.uniform(0.93 * below + 0.02, 0.23) * rng.choice([-1.0, 1.0])
+            below = rng.uniform(0.12, 0.15)
+            off_axis = np.radians(rng.uniform(42.0, 47.0))
+            lateral = below * np.tan(off_axis) * rng.choice([-1.0, 1.0])
         angle_deg = rng.uniform(-35.0, 35.0)
         angle = np.radians(angle_deg)
         along = np.array([np.cos(angle), np.sin(angle), 0.0])  # image "up" (camera +y)

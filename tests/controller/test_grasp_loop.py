@@ -1,43 +1,87 @@
-"""The closed loop with the oracle's features: the arm finds, aligns, approaches and grasps."""
+"""The closed loop: the arm finds, aligns, approaches and grasps, within its limits, and the same
+seed gives the same episode whatever the number of workers."""
 
-import gymnasium as gym
+import numpy as np
 import pytest
 
-import sim
 from controller.arm import ArmModel
+from controller.episodes import SourceSpec, episode_tasks, run_tasks, summarise
 from controller.grasp import GraspState
-from controller.loop import run_episode
+
+ORACLE_SEEDS = 100  # episodes 0..19 play env seeds 100..119
 
 
 @pytest.fixture(scope="module")
-def env():
-    e = gym.make(sim.ENV_ID).unwrapped
-    yield e
-    e.close()
+def oracle_runs():
+    """20 short oracle episodes on 2 workers (steps kept)."""
+    return run_tasks(episode_tasks(20, ORACLE_SEEDS, SourceSpec("oracle"), keep_steps=True),
+                     workers=2, progress=False)
 
 
-@pytest.fixture(scope="module")
-def episodes(env):
+def test_oracle_servo_converges_from_random_starts(oracle_runs):
+    rows = [r for r, _ in oracle_runs]
+    s = summarise(rows)
+    assert s["successes"] >= 19, [(r["seed"], r["reason"], r["last_transition"]) for r in rows]
+    for r in rows:
+        if r["success"]:
+            assert r["time_to_grasp_s"] < 20
+            assert r["seat_mm"] <= 3.0 and r["seat_deg"] <= 3.0
+
+
+def test_rows_name_the_episode_and_its_draws(oracle_runs):
+    rows = [r for r, _ in oracle_runs]
+    assert [r["seed"] for r in rows] == list(range(ORACLE_SEEDS, ORACLE_SEEDS + 20))
+    assert [r["set"] for r in rows] == ["A", "B"] * 10
+    for key in ("start_below_m", "start_lateral_m", "start_angle_deg", "sun_elevation_deg",
+                "reason", "transitions", "realtime_factor", "seat_mm"):
+        assert key in rows[0]
+    grasped = next(r for r in rows if r["success"])
+    assert "verify" in grasped["transitions"] and grasped["last_transition"] == "clamp closed"
+
+
+def test_joint_and_velocity_limits_hold_on_every_step(oracle_runs):
     arm = ArmModel()
-    return [run_episode(env, seed, arm=arm) for seed in (100, 102, 103, 104)]
+    tol = 1e-3
+    for _, steps in oracle_runs:
+        q = np.array([s["qpos"] for s in steps])
+        cmd = np.array([s["qdot_cmd"] for s in steps])
+        qvel = np.array([s["qvel"] for s in steps])
+        assert np.all(q >= arm.lower - tol) and np.all(q <= arm.upper + tol)
+        assert np.all(np.abs(cmd) <= arm.velocity_limit + 1e-9)
+        assert np.all(np.abs(qvel) <= arm.velocity_limit * (1 + 0.05))
 
 
-def test_oracle_servo_grasps(episodes):
-    # Measured 7 of 8 over seeds 100-107 (README); at least 3 of these 4 must hold the grasp.
-    assert sum(e.success for e in episodes) >= 3, [(e.seed, e.reason) for e in episodes]
-    for e in episodes:
-        if e.success:
-            assert e.time_s < 20 and e.final["seat_mm"] <= 3.0 and e.final["seat_deg"] <= 3.0
+def test_two_workers_equal_one(oracle_runs):
+    one = run_tasks(episode_tasks(3, ORACLE_SEEDS, SourceSpec("oracle"), keep_steps=True),
+                    workers=1, progress=False)
+    for (r1, s1), (r2, s2) in zip(one, oracle_runs[:3], strict=False):
+        drop = ("wall_s", "realtime_factor")
+        assert {k: v for k, v in r1.items() if k not in drop} == \
+            {k: v for k, v in r2.items() if k not in drop}
+        assert s1 == s2
 
 
-def test_transitions_are_logged_with_reasons(episodes):
-    e = next(e for e in episodes if e.success)
-    states = [t.target for t in e.transitions]
-    assert states[:3] == [GraspState.APPROACH, GraspState.CLOSE, GraspState.VERIFY]
-    assert all(t.reason for t in e.transitions)
-    assert e.steps and {"state", "lambda_px", "true_lambda_px"} <= set(e.steps[0])
+@pytest.mark.parametrize("errors", [
+    {"dropout": 0.3},
+    {"sigma_theta_deg": 1.0, "sigma_lambda_px": 2.0},
+], ids=["dropout", "noisy"])
+def test_grasp_survives_dropouts_and_noisy_features(errors):
+    spec = SourceSpec("perturbed", **errors)
+    out = run_tasks(episode_tasks(2, 300, spec, keep_steps=True), progress=False)
+    for row, steps in out:
+        assert row["success"], (row["reason"], row["last_transition"])
+        measured = [s["det_found"] for s in steps if s["has_wire"]]
+        if "dropout" in errors:  # the dropouts did happen, and the tracker held through them
+            assert 0.15 < 1 - np.mean(measured) < 0.45
+        else:
+            err = [abs(s["det_lambda_px"] - s["true_lambda_px"]) for s in steps
+                   if s["det_found"]]
+            assert 1.0 < np.mean(err) < 3.0
 
 
-def test_same_seed_same_episode(env, episodes):
-    again = run_episode(env, episodes[0].seed)
-    assert again.steps == episodes[0].steps and again.reason == episodes[0].reason
+def test_states_and_reasons_are_logged(oracle_runs):
+    from controller.loop import REASONS
+
+    for row, steps in oracle_runs:
+        assert row["reason"] in REASONS
+        assert {s["state"] for s in steps} <= {g.value for g in GraspState}
