@@ -90,7 +90,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     from sim.generate import generate
 
     summary = generate(args.set, args.count, args.seed, args.out, workers=args.workers,
-                       progress=not args.quiet)
+                       progress=not args.quiet, ray_address=args.ray)
     if summary.rendered == 0 and summary.skipped == args.count:
         print(f"{args.out} already holds this complete set ({args.count} frames); nothing to do")
     else:
@@ -307,11 +307,24 @@ def cmd_grasp(args: argparse.Namespace) -> int:
     out = Path(args.out)
     rows, _, summary = run_grasp_campaign(spec, args.episodes, args.seed, out,
                                           workers=args.workers, sets=sets, video=args.video,
-                                          progress=not args.quiet)
+                                          progress=not args.quiet, ray_address=args.ray)
     print(summary_table(spec.label, summary))
     print(f"per-episode rows: {out / 'episodes.csv'}; summary: {out / 'summary.json'}"
           + (f"; video of episode 0: {args.video}" if args.video else ""))
     _write_json(args.json, summary)
+    return 0
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    from controller.campaign import run_campaign
+
+    res = run_campaign(args.out, episodes=args.episodes, seed=args.seed, workers=args.workers,
+                       quick=args.quick, progress=not args.quiet, ray_address=args.ray,
+                       tolerance_episodes=args.tolerance_episodes)
+    print((Path(args.out) / "campaign.md").read_text())
+    print(f"campaign: wrote campaign.md, campaign.csv, campaign.json and tolerance.png to "
+          f"{args.out} in {res['wall_s'] / 60:.1f} min")
+    _write_json(args.json, res)
     return 0
 
 
@@ -323,6 +336,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- parser
+def _ray_option(sp) -> None:
+    sp.add_argument("--ray", metavar="ADDRESS", default=None,
+                    help="run on an existing Ray cluster (e.g. 'auto' or HOST:6379) instead of "
+                         "local worker processes; needs the 'ray' extra")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from controller.methods import METHODS, TRAINABLE
 
@@ -342,6 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--out", required=True, help="directory of the set (created, or resumed)")
     g.add_argument("--workers", type=_workers, default=1,
                    help="worker processes, each with its own renderer (default 1)")
+    _ray_option(g)
     common(g)
     g.set_defaults(func=cmd_generate)
 
@@ -440,8 +460,28 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--out", default="out/grasp",
                     help="folder for episodes.csv and summary.json (default out/grasp)")
     gr.add_argument("--video", metavar="PATH", help="MP4 of episode 0, lines and state drawn")
+    _ray_option(gr)
     common(gr)
     gr.set_defaults(func=cmd_grasp)
+
+    c = sub.add_parser("campaign", help="every method in the closed loop on the same episodes, "
+                                        "with the error tolerance of the grasp")
+    c.add_argument("--out", required=True, help="report folder (campaign.md, campaign.csv, "
+                                                "campaign.json, tolerance.png, data/)")
+    c.add_argument("--episodes", type=_positive_int, default=100,
+                   help="episodes per method, half under set A's conditions, half under B's "
+                        "(default 100)")
+    c.add_argument("--tolerance-episodes", type=_positive_int, default=None, metavar="M",
+                   help="episodes per tolerance level (default: min(episodes, 40))")
+    c.add_argument("--seed", type=_seed, default=5000, help="episode i plays env seed SEED + i "
+                                                            "(default 5000)")
+    c.add_argument("--workers", type=_workers, default=1,
+                   help="worker processes, each with its own renderer (default 1)")
+    c.add_argument("--quick", action="store_true",
+                   help="2 episodes per method, a few tolerance levels, 12 still frames a set")
+    _ray_option(c)
+    common(c)
+    c.set_defaults(func=cmd_campaign)
 
     m = sub.add_parser("demo", help="the main job on defaults (see the README)")
     m.add_argument("--out", default="out/demo", help="report folder (default out/demo)")
@@ -462,12 +502,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from detector import DetectorError
     from sim.dataset import DatasetError
+    from sim.distributed import DistributedError
     from sim.scene import SceneError
 
     prog = f"wiregrasp {args.command}"
     try:
         return int(args.func(args) or 0)
-    except (UsageError, DatasetError, SceneError, DetectorError) as exc:
+    except (UsageError, DatasetError, SceneError, DetectorError, DistributedError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours

@@ -201,7 +201,7 @@ def run_tasks(tasks: list[EpisodeTask], *, workers: int = 1, progress: bool = Tr
 
     try:
         if ray_address is not None:
-            from .distributed import ray_map
+            from sim.distributed import ray_map
 
             for item in ray_map(_worker_run, tasks, ray_address):
                 note(item)

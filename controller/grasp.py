@@ -4,9 +4,11 @@ States: SEARCH (no wire in view: back off along the optical axis, then sweep the
 along its image x axis, out to +-search_span_m and back), ALIGN (servo λ and θ to zero with the
 wire at least ``align_depth_m`` away: the open clamp lever stands 0.18 m out from the camera, to
 the side, and must not sweep into the wire), APPROACH (servo λ, θ and the depth to a little
-inside the seated depth, so the wire presses into the groove), CLOSE (close the clamp), VERIFY (hold it closed while the env checks
-the grasp), then RETRY (back off and align again) or ABORT.  Every transition is logged with its
-reason.
+inside the seated depth, so the wire presses into the groove), CLOSE (close the clamp), VERIFY
+(hold it closed while the env checks the grasp), then RETRY (open and align again) or ABORT.
+Every transition is logged with its reason.  While a detector's track is held (no fresh
+measurement) the arm stands still; ALIGN or APPROACH that stop making progress end in ABORT
+("limit reached": a joint limit, a self-collision or the arm's reach).
 
 The servo runs in feature space: the task Jacobian is the interaction matrix of (λ, θ, d)
 (:mod:`controller.servo`) times the camera's frame Jacobian (Pinocchio, LOCAL, CV convention),
@@ -83,6 +85,7 @@ class GraspController:
     search_backoff_m: float = 0.06
     align_depth_m: float = 0.2  # ALIGN keeps the wire at least this far (clear of the lever)
     align_stall_s: float = 4.0  # ALIGN gives up when it has not improved for this long
+    nominal_depth_m: float = 0.2  # in the interaction matrix while the depth is unknown
     stall_s: float = 2.0  # APPROACH gives up when the depth has not shrunk by stall_m in this
     stall_m: float = 0.001
     transitions: list[Transition] = field(default_factory=list)
@@ -177,8 +180,15 @@ class GraspController:
         return self._solve(q, Js, v)
 
     def act(self, q: np.ndarray, f: Features, t: float) -> np.ndarray:
-        """Joint velocities for this frame (the clamp's included), and state updates."""
+        """Joint velocities for this frame (the clamp's included), and state updates.
+
+        ``f.depth_m`` nan means the depth is unknown (no rangefinder sees the wire): the servo
+        then holds the depth, with ``nominal_depth_m`` in the interaction matrix.
+        """
         q = np.asarray(q, dtype=float)
+        depth_known = bool(np.isfinite(f.depth_m))
+        if not depth_known:
+            f = Features(f.found, f.theta_deg, f.lambda_px, self.nominal_depth_m, f.fresh)
         if self._q0 is None:
             self._q0 = q.copy()
             T0 = self.arm.T_world_camera_cv(q)
@@ -198,7 +208,8 @@ class GraspController:
         if s in (GraspState.ALIGN, GraspState.APPROACH) and not f.fresh:
             return qdot  # a held estimate: stand still until the next measurement
         if s is GraspState.ALIGN:
-            if f.depth_m < self.align_depth_m - 0.01 and abs(f.lambda_px) >= self.align_px:
+            if (depth_known and f.depth_m < self.align_depth_m - 0.01
+                    and abs(f.lambda_px) >= self.align_px):
                 # too near to move sideways: first straight back along the line of sight
                 self._progress(t, None)
                 return self._servo_qdot(q, f, self.align_depth_m, hold_line=True)
@@ -214,8 +225,12 @@ class GraspController:
                 self._best_depth, self._best_t = f.depth_m, t
                 s = self.state
             else:
-                return self._servo_qdot(q, f, max(f.depth_m, self.align_depth_m))
+                return self._servo_qdot(q, f, max(f.depth_m, self.align_depth_m)
+                                        if depth_known else None)
         if s is GraspState.APPROACH:
+            if not depth_known:
+                self._best_t = t
+                return self._servo_qdot(q, f, None)  # keep aligning until a beam sees it
             if abs(f.lambda_px) > self.realign_px:
                 self._go(GraspState.ALIGN, t, f"drifted: lambda {f.lambda_px:.1f} px")
                 return self._servo_qdot(q, f, max(f.depth_m, self.align_depth_m))
@@ -223,7 +238,7 @@ class GraspController:
                     and abs(f.lambda_px) < self.close_px and abs(f.theta_deg) < self.close_deg):
                 self._go(GraspState.CLOSE, t, f"seated: depth {f.depth_m * 1000:.1f} mm")
                 s = self.state
-            if f.depth_m < self._best_depth - self.stall_m:
+            elif f.depth_m < self._best_depth - self.stall_m:
                 self._best_depth, self._best_t = f.depth_m, t
             elif t - self._best_t > self.stall_s:
                 self.limit_reached = True
@@ -232,7 +247,8 @@ class GraspController:
                          f"{self.seated_depth_m * 1000:.1f} mm): a joint limit or the arm's "
                          "reach")
                 return qdot
-            return self._servo_qdot(q, f, self.seated_depth_m - self.press_m)
+            if s is GraspState.APPROACH:
+                return self._servo_qdot(q, f, self.seated_depth_m - self.press_m)
         if s is GraspState.CLOSE:
             qdot[self._clamp] = self.arm.velocity_limit[self._clamp]
             if q[self._clamp] > 0.9 * self.arm.upper[self._clamp]:

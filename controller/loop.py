@@ -62,21 +62,19 @@ def features_from_oracle(info: dict) -> Features:
 
 
 class DepthFromRange:
-    """Depth to the wire's axis from the central rangefinder (plus one wire radius) when it
-    hits within 1 m, else the last value (initially a prior).
+    """Depth to the wire's axis from the gripper's rangefinders: the nearest hit of the central
+    beam and the fan (all parallel to the approach axis) between 3 cm and 1 m, plus one wire
+    radius; nan when no beam hits (the wire is off to the side): the controller then holds its
+    depth.
 
     The rangefinder rather than the wire's apparent width: the range is a direct measurement to
     the wire's surface, good to a millimetre, while the width from a patch classifier's mask is
     good to a patch (12 px, a third of the wire's width at the seated distance)."""
 
-    def __init__(self, prior_m: float = 0.2):
-        self.value = prior_m
-
     def __call__(self, obs: dict) -> float:
-        r = float(obs["range"][0])
-        if 0.0 < r < 1.0:
-            self.value = r + WIRE_RADIUS_M
-        return self.value
+        r = np.asarray(obs["range"], dtype=float)
+        hit = r[(r > 0.03) & (r < 1.0)]
+        return float(hit.min()) + WIRE_RADIUS_M if hit.size else float("nan")
 
 
 class OracleSource:

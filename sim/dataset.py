@@ -67,12 +67,17 @@ def atomic_write_bytes(path: Path, payload: bytes) -> None:
         raise
 
 
-def write_png(path: Path, image: np.ndarray) -> None:
+def encode_png(image: np.ndarray, name: str = "image") -> bytes:
+    """PNG bytes of an RGB (H, W, 3) or grey (H, W) uint8 image."""
     arr = image[..., ::-1] if image.ndim == 3 else image
     ok, buf = cv2.imencode(".png", np.ascontiguousarray(arr), [cv2.IMWRITE_PNG_COMPRESSION, 1])
     if not ok:
-        raise DatasetError(f"could not encode {path.name} as PNG")
-    atomic_write_bytes(path, buf.tobytes())
+        raise DatasetError(f"could not encode {name} as PNG")
+    return buf.tobytes()
+
+
+def write_png(path: Path, image: np.ndarray) -> None:
+    atomic_write_bytes(path, encode_png(image, path.name))
 
 
 def write_labels_csv(path: Path, rows: list[dict]) -> None:

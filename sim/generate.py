@@ -22,6 +22,7 @@ from .dataset import (
     GENERATOR_VERSION,
     DatasetError,
     atomic_write_bytes,
+    encode_png,
     write_labels_csv,
     write_png,
 )
@@ -29,6 +30,7 @@ from .dataset import (
 __all__ = ["generate", "GenerateSummary", "manifest_for"]
 
 _maker = None  # the worker's FrameMaker
+_payload_opts = GenerationOptions()  # what Ray workers render with
 
 
 @dataclass
@@ -118,6 +120,27 @@ def _render_one(args: tuple[str, int, int, str]) -> tuple[int, dict, dict]:
     return index, row, timings
 
 
+def _render_payload(args: tuple[str, int, int, str]) -> tuple[int, dict, dict, bytes, bytes]:
+    """A frame rendered in a Ray worker (its own renderer, made on its first task): the row,
+    the timings and the encoded PNGs; the driver writes the files (no shared disk needed)."""
+    global _maker
+    set_name, seed, index, _ = args
+    if _maker is None or _maker.opts != _payload_opts:
+        _init_worker(_payload_opts)
+    cfg = _maker.sample(frame_rng(seed, set_name, index), set_name)
+    t0 = time.perf_counter()
+    frame = _maker.make(cfg)
+    t1 = time.perf_counter()
+    name = f"{index:06d}.png"
+    cfg_row = cfg.row()
+    cfg_row.pop("set")
+    row = {"index": index, "image": f"images/{name}", "mask": f"masks/{name}", "set": set_name,
+           **frame.labels, **cfg_row}
+    timings = dict(frame.timings)
+    timings["make_s"] = t1 - t0
+    return index, row, timings, encode_png(frame.image), encode_png(frame.mask)
+
+
 def _check_target(out: Path, manifest: dict) -> dict | None:
     """The existing manifest if ``out`` holds the same set (to resume), None if it is new."""
     if not out.exists():
@@ -152,8 +175,13 @@ def generate(
     workers: int = 1,
     opts: GenerationOptions | None = None,
     progress: bool = True,
+    ray_address: str | None = None,
 ) -> GenerateSummary:
-    """Render (or finish) data set ``out``; returns what was done and how fast."""
+    """Render (or finish) data set ``out``; returns what was done and how fast.
+
+    ``ray_address``: render on that Ray cluster's workers instead of local processes (the
+    driver writes the files, so the cluster needs no shared disk); the same files result.
+    """
     opts = opts or GenerationOptions()
     out = Path(out)
     manifest = manifest_for(set_name, seed, count, opts)
@@ -181,10 +209,25 @@ def generate(
     tasks = [(set_name, int(seed), i, str(out)) for i in todo]
     t_render = time.perf_counter()
     try:
-        if workers <= 1:
+        pool = None
+        if ray_address is not None:
+            if opts != GenerationOptions():
+                raise DatasetError("generation on Ray uses the default generation options")
+            from .distributed import ray_map
+
+            def written(items):
+                for index, row, timings, png_image, png_mask in items:
+                    t1 = time.perf_counter()
+                    atomic_write_bytes(out / row["image"], png_image)
+                    atomic_write_bytes(out / row["mask"], png_mask)
+                    atomic_write_bytes(parts / f"{index:06d}.json", json.dumps(row).encode())
+                    timings["files_s"] = time.perf_counter() - t1
+                    yield index, row, timings
+
+            results = written(ray_map(_render_payload, tasks, ray_address))
+        elif workers <= 1:
             _init_worker(opts)
             results = map(_render_one, tasks)
-            pool = None
         else:
             pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker,
                                                 initargs=(opts,))

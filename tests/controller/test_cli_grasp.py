@@ -1,4 +1,4 @@
-"""`wiregrasp grasp`: one detector-driven episode end to end (CSV, JSON, video), and the refusals."""
+"""`wiregrasp grasp`: detector-driven episodes end to end (CSV, JSON, video), and refusals."""
 
 import csv
 import json

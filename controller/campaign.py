@@ -1,0 +1,227 @@
+"""``wiregrasp campaign``: every method in the closed loop on the same episodes, and how much
+feature error the grasp tolerates.
+
+Per method (the oracle, ahsl, hough, hog-svm, lbp-fcm, rangefinder):
+
+- still-frame accuracy (CONVENTIONS §1, the paper's measure) on fresh sets A and B rendered for
+  the campaign (``DIR/data``), each method with its still-frame rule;
+- grasp success on the same N episodes (episode i: env seed S + i, set A's conditions for even
+  i, B's for odd i), median time to grasp, failure reasons.
+
+The tolerance study plays the oracle's features with injected error (through the tracker and
+range depth a detector gets) on the first M of those episodes: Gaussian noise (σ_λ in px, with
+σ_θ = σ_λ / 2 degrees), dropout rates, and a constant λ bias.  ``tolerance.png`` plots success
+against each; the reading is the noise level at which success falls below 0.95 (linear
+interpolation between the levels measured).
+
+Every episode (all methods and all tolerance levels) is one task of one list, spread over
+``--workers`` processes or a Ray cluster's workers; rows come back in task order, so the files
+are the same whatever runs them (but for wall times).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+from .episodes import SourceSpec, episode_tasks, run_tasks, summarise, write_csv
+from .methods import METHODS
+
+__all__ = ["run_campaign", "tolerance_specs", "noise_threshold", "CAMPAIGN_SOURCES"]
+
+CAMPAIGN_SOURCES = ("oracle", *METHODS)
+NOISE_PX = (0.0, 2.0, 4.0, 8.0, 12.0, 16.0)  # σ_λ; σ_θ = σ_λ / 2 degrees
+DROPOUT = (0.25, 0.5, 0.75, 0.9)
+BIAS_PX = (2.0, 4.0, 8.0)
+QUICK_NOISE_PX = (0.0, 8.0)
+QUICK_DROPOUT = (0.5,)
+QUICK_BIAS_PX = (4.0,)
+SUCCESS_BAR = 0.95
+
+
+def source_spec(name: str) -> SourceSpec:
+    return SourceSpec("oracle") if name == "oracle" else SourceSpec("detector", name)
+
+
+def tolerance_specs(quick: bool = False) -> list[tuple[str, float, SourceSpec]]:
+    """(kind, level, spec) of every tolerance level."""
+    noise = QUICK_NOISE_PX if quick else NOISE_PX
+    drop = QUICK_DROPOUT if quick else DROPOUT
+    bias = QUICK_BIAS_PX if quick else BIAS_PX
+    out = [("noise", s, SourceSpec("perturbed", sigma_theta_deg=s / 2, sigma_lambda_px=s))
+           for s in noise]
+    out += [("dropout", p, SourceSpec("perturbed", dropout=p)) for p in drop]
+    out += [("bias", b, SourceSpec("perturbed", bias_lambda_px=b)) for b in bias]
+    return out
+
+
+def noise_threshold(levels: list[float], rates: list[float], bar: float = SUCCESS_BAR
+                    ) -> float | None:
+    """The first noise level where the success rate falls below ``bar`` (interpolated between
+    the last level at or above it and the first below); None if it never does, 0 if the
+    smallest level is already below."""
+    for k, (x, r) in enumerate(zip(levels, rates, strict=True)):
+        if r < bar:
+            if k == 0:
+                return float(x)
+            x0, r0 = levels[k - 1], rates[k - 1]
+            return float(x0 + (r0 - bar) / (r0 - r) * (x - x0)) if r0 != r else float(x)
+    return None
+
+
+def _still_accuracy(out: Path, frames: int, seed: int, workers: int, progress: bool,
+                    ray_address: str | None) -> dict:
+    import detector
+    from sim.dataset import open_dataset
+    from sim.generate import generate
+
+    from .methods import frame_inputs, make_detector
+
+    acc: dict = {}
+    for k, s in enumerate(("A", "B")):
+        root = out / "data" / f"still_{s}"
+        generate(s, frames, seed + 7919 * (k + 1), root, workers=workers, progress=progress,
+                 ray_address=ray_address)
+        ds = open_dataset(root)
+        for m in METHODS:
+            det = make_detector(m, None, ds)
+            res = detector.evaluate(det.detect, frame_inputs(m, ds), method=m)
+            acc.setdefault(m, {})[s] = {"accuracy": res["accuracy"], "n": res["n"],
+                                        "ms_per_frame": res["ms_per_frame"]}
+    return acc
+
+
+def plot_tolerance(tol: dict, path: Path) -> Path:
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
+    titles = {"noise": "Gaussian noise: sigma_lambda (px), sigma_theta = half (deg)",
+              "dropout": "dropout: share of frames with no detection",
+              "bias": "constant lambda bias (px)"}
+    for ax, kind in zip(axes, ("noise", "dropout", "bias"), strict=True):
+        pts = tol.get(kind, [])
+        xs = [p["level"] for p in pts]
+        ys = [p["success_rate"] for p in pts]
+        ax.plot(xs, ys, "o-", color="C0")
+        for p in pts:
+            ax.annotate(f"{p['successes']}/{p['episodes']}", (p["level"], p["success_rate"]),
+                        textcoords="offset points", xytext=(0, 6), ha="center", fontsize=7)
+        ax.axhline(SUCCESS_BAR, color="C3", lw=0.8, ls="--")
+        ax.set_title(titles[kind], fontsize=9)
+        ax.set_ylim(-0.05, 1.1)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("grasp success rate")
+    thr = tol.get("noise_threshold_px")
+    fig.suptitle("How much feature error the grasp tolerates (oracle features with injected "
+                 "error; dashed: 0.95)" + (f"; success < 0.95 from sigma_lambda = {thr:.1f} px"
+                                           if thr is not None else ""), fontsize=10)
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.stem}.partial.png")
+    fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
+def _fmt_rate(s: dict | None) -> str:
+    if not s or not s["episodes"]:
+        return "-"
+    return f"{s['success_rate']:.2f} ({s['successes']}/{s['episodes']})"
+
+
+def write_report(out: Path, res: dict) -> Path:
+    lines = [
+        "# Campaign: every method in the closed loop",
+        "",
+        f"{res['episodes']} episodes per method (env seeds {res['seed']} to "
+        f"{res['seed'] + res['episodes'] - 1}, set A's conditions for even episodes, B's for "
+        f"odd), the same for every method. Still-frame accuracy (CONVENTIONS §1) on fresh "
+        f"sets of {res['still_frames']} frames each. Wall time {res['wall_s'] / 60:.1f} min "
+        f"with {res['workers']} worker(s).",
+        "",
+        "| method | still A | still B | grasp A | grasp B | grasp all | median time to grasp "
+        "| failures |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in CAMPAIGN_SOURCES:
+        m = res["methods"][name]
+        still = res["still"].get(name, {})
+        sa = f"{still['A']['accuracy']:.3f}" if "A" in still else "(truth)"
+        sb = f"{still['B']['accuracy']:.3f}" if "B" in still else "(truth)"
+        med = m["median_time_to_grasp_s"]
+        fails = ", ".join(f"{k} {v}" for k, v in m["failures"].items()) or "none"
+        lines.append(
+            f"| {name} | {sa} | {sb} | {_fmt_rate(m['by_set'].get('A'))} | "
+            f"{_fmt_rate(m['by_set'].get('B'))} | {_fmt_rate(m)} | "
+            f"{f'{med:.2f} s' if math.isfinite(med) else '-'} | {fails} |")
+    tol = res["tolerance"]
+    lines += ["", "## Tolerance (oracle features with injected error)", "",
+              f"On the first {tol['episodes']} episodes. ![tolerance](tolerance.png)", "",
+              "| error | level | grasp success |", "|---|---|---|"]
+    for kind in ("noise", "dropout", "bias"):
+        for p in tol.get(kind, []):
+            lines.append(f"| {kind} | {p['level']:g} | {_fmt_rate(p)} |")
+    thr = tol.get("noise_threshold_px")
+    lines += ["", "Success falls below 0.95 at sigma_lambda = "
+              + (f"{thr:.1f} px (sigma_theta = {thr / 2:.1f} deg)." if thr is not None
+                 else "none of the levels measured.")]
+    path = out / "campaign.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def run_campaign(out: str | Path, *, episodes: int = 100, seed: int = 5000, workers: int = 1,
+                 quick: bool = False, progress: bool = True, ray_address: str | None = None,
+                 sources: tuple[str, ...] = CAMPAIGN_SOURCES, tolerance_episodes: int | None = None,
+                 still_frames: int | None = None) -> dict:
+    """Run the campaign and write campaign.md, campaign.csv, campaign.json, tolerance.png."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    if quick:
+        episodes = min(episodes, 2)
+    n_tol = tolerance_episodes or (2 if quick else max(2, min(episodes, 40)))
+    frames = still_frames or (12 if quick else 100)
+    still = _still_accuracy(out, frames, seed, workers, progress, ray_address)
+    tasks, keys = [], []
+    for name in sources:
+        for t in episode_tasks(episodes, seed, source_spec(name)):
+            tasks.append(t)
+            keys.append(("method", name, None))
+    tol_specs = tolerance_specs(quick)
+    for kind, level, spec in tol_specs:
+        for t in episode_tasks(n_tol, seed, spec):
+            tasks.append(t)
+            keys.append((kind, spec.label, level))
+    done = run_tasks(tasks, workers=workers, progress=progress, desc="campaign",
+                     ray_address=ray_address)
+    rows = []
+    for (kind, _label, level), (row, _) in zip(keys, done, strict=True):
+        rows.append({"study": kind, "level": "" if level is None else level, **row})
+    methods = {name: summarise([r for r in rows if r["study"] == "method"
+                                and r["source"] == source_spec(name).label])
+               for name in sources}
+    tol: dict = {"episodes": n_tol}
+    for kind, level, spec in tol_specs:
+        sel = [r for r in rows if r["study"] == kind and r["level"] == level]
+        s = summarise(sel)
+        tol.setdefault(kind, []).append({"level": level, "label": spec.label, **{
+            k: s[k] for k in ("episodes", "successes", "success_rate", "failures")}})
+    noise = tol.get("noise", [])
+    tol["noise_threshold_px"] = noise_threshold([p["level"] for p in noise],
+                                                [p["success_rate"] for p in noise])
+    res = {"episodes": episodes, "seed": seed, "workers": workers, "quick": quick,
+           "still_frames": frames, "still": still, "methods": methods, "tolerance": tol,
+           "wall_s": time.perf_counter() - t0, "ray": ray_address}
+    write_csv(rows, out / "campaign.csv")
+    plot_tolerance(tol, out / "tolerance.png")
+    write_report(out, res)
+    (out / "campaign.json").write_text(json.dumps(res, indent=2, default=float) + "\n")
+    return res
