@@ -5,6 +5,9 @@
   workers on the same frames (which adds the segmentation pass, labels, masks and PNG files).
 - detector: the AHSL pipeline against the straightforward reference (scikit-image LBP on each
   patch and scikit-learn's ``SVC.predict``) and OpenCV's Canny + HoughLines on the same frames.
+- loop: the closed loop's real-time factor (simulated seconds per wall second, 20 Hz camera, one
+  process) with AHSL in the loop against the same episodes with the oracle's features (the env
+  and controller alone), and where a control step's time goes.
 """
 
 from __future__ import annotations
@@ -65,6 +68,31 @@ def bench_detector(frames: int, seed: int, model: str | None) -> dict:
     return detector.run_bench(imgs, det, rng=seed)
 
 
+def bench_loop(episodes: int, seed: int) -> dict:
+    """Real-time factor of the loop in this process: oracle and AHSL on the same episodes."""
+    import statistics
+
+    from .episodes import EpisodeRunner, SourceSpec, episode_tasks
+
+    runner = EpisodeRunner()
+    res: dict = {}
+    try:
+        runner.run(episode_tasks(1, seed, SourceSpec("oracle"))[0])  # warm-up
+        for label, spec in (("oracle", SourceSpec("oracle")),
+                            ("ahsl", SourceSpec("detector", "ahsl"))):
+            rows = [runner.run(t)[0] for t in episode_tasks(episodes, seed, spec)]
+            sim_s = sum(float(r["sim_time_s"]) for r in rows)
+            wall = sum(float(r["wall_s"]) for r in rows)
+            res[label] = {"episodes": len(rows), "sim_s": sim_s, "wall_s": wall,
+                          "realtime_factor": sim_s / wall,
+                          "realtime_factor_median": statistics.median(
+                              float(r["realtime_factor"]) for r in rows),
+                          "ms_per_step": 1000 * wall / (sim_s * 20)}
+    finally:
+        runner.close()
+    return res
+
+
 def run(args) -> dict:
     figures: dict = {}
     if args.only in ("all", "sim"):
@@ -80,6 +108,13 @@ def run(args) -> dict:
         r = bench_detector(args.frames, args.seed, args.model)
         figures["detector"] = r
         print(r.get("table", ""))
+    if args.only in ("all", "loop"):
+        r = bench_loop(max(1, args.frames // 20), args.seed)
+        figures["loop"] = r
+        for k, v in r.items():
+            print(f"loop ({k}): real-time factor {v['realtime_factor']:.2f} over {v['episodes']} "
+                  f"episodes ({v['sim_s']:.1f} s simulated in {v['wall_s']:.1f} s), "
+                  f"{v['ms_per_step']:.1f} ms per 50 ms control step")
     return figures
 
 

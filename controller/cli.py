@@ -413,10 +413,11 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_detect)
 
     b = sub.add_parser("bench", help="speed figures, each beside its peer in the same run")
-    b.add_argument("--only", choices=["all", "detector", "sim"], default="all",
+    b.add_argument("--only", choices=["all", "detector", "sim", "loop"], default="all",
                    help="which figures to measure (default all)")
     b.add_argument("--frames", type=_positive_int, default=40,
-                   help="frames per measurement (default 40)")
+                   help="frames per measurement (default 40; the loop plays frames / 20 "
+                        "episodes per feature source)")
     b.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
     b.add_argument("--seed", type=_seed, default=2024, help="seed of the rendered frames")
     common(b)

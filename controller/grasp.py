@@ -72,8 +72,8 @@ class GraspController:
     gains: tuple[float, ...] = (1.2, 1.2, 1.0, 2.0, 2.0)  # λ, θ, d, tilt x, tilt y (1/s)
     speed_fraction: float = 0.5  # of the joint velocity limits, while servoing
     press_m: float = 0.003  # the approach target lies this far inside the seated depth
-    align_px: float = 3.0
-    align_deg: float = 1.0
+    align_px: float = 4.0
+    align_deg: float = 1.5
     close_px: float = 2.0
     close_deg: float = 1.0
     close_depth_m: float = 0.0015
@@ -86,6 +86,8 @@ class GraspController:
     align_depth_m: float = 0.2  # ALIGN keeps the wire at least this far (clear of the lever)
     align_stall_s: float = 4.0  # ALIGN gives up when it has not improved for this long
     nominal_depth_m: float = 0.2  # in the interaction matrix while the depth is unknown
+    confirm_frames: int = 3  # SEARCH ends after this many fresh detections in a row
+    seat_wait_s: float = 1.0  # pressed in this long, CLOSE accepts twice the line tolerances
     stall_s: float = 2.0  # APPROACH gives up when the depth has not shrunk by stall_m in this
     stall_m: float = 0.001
     transitions: list[Transition] = field(default_factory=list)
@@ -102,6 +104,10 @@ class GraspController:
         self._best_t = 0.0
         self.limit_reached = False
         self._align_best: tuple[float, float] | None = None
+        self._seen = 0
+        self._at_depth_since: float | None = None
+        self._retreat: tuple[float, float] | None = None
+        self._retreat_blocked = False
         self._servo = np.array([self.arm.q_index[j] for j in SERVO_JOINTS])
         self._clamp = self.arm.q_index["clamp"]
 
@@ -200,17 +206,28 @@ class GraspController:
         if s in (GraspState.ALIGN, GraspState.APPROACH) and not f.found:
             self._go(GraspState.SEARCH, t, "wire lost")
             s = self.state
+        self._seen = self._seen + 1 if (f.found and f.fresh) else 0
         if s is GraspState.SEARCH:
-            if f.found:
-                self._go(GraspState.ALIGN, t, "wire found")
+            if f.found and self._seen >= self.confirm_frames:
+                self._go(GraspState.ALIGN, t, f"wire found ({self._seen} frames in a row)")
                 return qdot
+            if f.found:
+                return qdot  # stop and look again before turning to it
             return self._search_qdot(q)
         if s in (GraspState.ALIGN, GraspState.APPROACH) and not f.fresh:
             return qdot  # a held estimate: stand still until the next measurement
         if s is GraspState.ALIGN:
             if (depth_known and f.depth_m < self.align_depth_m - 0.01
-                    and abs(f.lambda_px) >= self.align_px):
-                # too near to move sideways: first straight back along the line of sight
+                    and abs(f.lambda_px) >= self.align_px and not self._retreat_blocked):
+                # too near to move sideways: first straight back along the line of sight,
+                # unless that makes no headway (then align from here)
+                if self._retreat is None or f.depth_m > self._retreat[0] + 0.003:
+                    self._retreat = (f.depth_m, t)
+                elif t - self._retreat[1] > self.stall_s:
+                    self._retreat_blocked = True
+                    self.transitions.append(Transition(
+                        t, s, s, f"cannot back off at depth {f.depth_m * 1000:.0f} mm: "
+                                 "aligning from here"))
                 self._progress(t, None)
                 return self._servo_qdot(q, f, self.align_depth_m, hold_line=True)
             if self._progress(t, abs(f.lambda_px) + 10.0 * abs(f.theta_deg)):
@@ -234,10 +251,21 @@ class GraspController:
             if abs(f.lambda_px) > self.realign_px:
                 self._go(GraspState.ALIGN, t, f"drifted: lambda {f.lambda_px:.1f} px")
                 return self._servo_qdot(q, f, max(f.depth_m, self.align_depth_m))
-            if (abs(f.depth_m - self.seated_depth_m) < self.close_depth_m
-                    and abs(f.lambda_px) < self.close_px and abs(f.theta_deg) < self.close_deg):
-                self._go(GraspState.CLOSE, t, f"seated: depth {f.depth_m * 1000:.1f} mm")
+            pressed = abs(f.depth_m - self.seated_depth_m) < self.close_depth_m
+            if not pressed:
+                self._at_depth_since = None
+            elif self._at_depth_since is None:
+                self._at_depth_since = t
+            # pressed into the groove for a while, the groove holds the wire: a detector's
+            # noise then allows twice the line tolerances
+            k = 2.0 if pressed and t - self._at_depth_since >= self.seat_wait_s else 1.0
+            if (pressed and abs(f.lambda_px) < k * self.close_px
+                    and abs(f.theta_deg) < k * self.close_deg):
+                self._go(GraspState.CLOSE, t, f"seated: depth {f.depth_m * 1000:.1f} mm, lambda "
+                         f"{f.lambda_px:.1f} px, theta {f.theta_deg:.1f} deg")
                 s = self.state
+            elif pressed:
+                self._best_t = t  # at the seat, waiting for the line: not a stall
             elif f.depth_m < self._best_depth - self.stall_m:
                 self._best_depth, self._best_t = f.depth_m, t
             elif t - self._best_t > self.stall_s:

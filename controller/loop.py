@@ -36,6 +36,9 @@ __all__ = ["EpisodeResult", "run_episode", "features_from_oracle", "DepthFromRan
 
 WIRE_RADIUS_M = 0.008
 NO_WIRE_LAMBDA = 1000.0
+# A detected line steeper than this is taken for clutter: episodes start with the wire within
+# 35 degrees of the image's vertical and the servo only turns it towards 0.
+MAX_PLAUSIBLE_THETA_DEG = 60.0
 REASONS = ("grasped", "timeout", "wire lost", "collision", "closed on nothing", "limit reached")
 
 
@@ -135,6 +138,8 @@ class DetectorSource(_TrackedSource):
             d = self.detector.detect(obs["image"], ignore=self.ignore)
         else:
             d = self.detector.detect(obs["range"][self._perm].astype(float))
+        if d.found and abs(d.theta_deg) > MAX_PLAUSIBLE_THETA_DEG:
+            return False, 0.0, NO_WIRE_LAMBDA  # the arm never meets the wire that steeply
         return bool(d.found), float(d.theta_deg), float(d.lambda_px)
 
 

@@ -6,6 +6,9 @@ sensor model as data sets A and B): each episode draws a :class:`~sim.config.Fra
 relative to the wire (camera 120 to 300 mm below it, lateral ±80 mm, angle ±35 degrees; in one
 episode in ten the wire starts out of view, 42 to 47 degrees to the side of the optical axis);
 
+- The arm starts at least 20 mm clear of the wire (a start pose nearer is drawn again: the open
+  clamp lever stands 0.18 m out from the camera, beside the groove, and would otherwise start
+  hooked on the wire); ``start_clearance_mm`` in the reset's ``info["start"]``.
 - Physics at 500 Hz, camera and control at 20 Hz (25 physics steps per ``step``).
 - Action: joint-velocity targets, one per actuated joint in actuator order, normalised to
   [-1, 1] as fractions of the joint velocity limits of ``assets/robot/arm.xml``
@@ -42,6 +45,7 @@ CONTROL_HZ = 20
 PHYSICS_HZ = 500
 EPISODE_S = 20.0
 HOLD_S = 0.5
+START_CLEARANCE_M = 0.02  # start poses with the arm nearer the wire than this are drawn again
 SEAT_TOL_M = 0.003
 SEAT_TOL_DEG = 3.0
 SUCCESS_BONUS = 10.0
@@ -103,6 +107,8 @@ class GroundWireGraspEnv(gym.Env):
                              if g.startswith(ARM_PREFIX + "clamp_jaw_")}
         arm_bodies = {b for b in range(m.nbody) if m.body(b).name.startswith(ARM_PREFIX)}
         self._arm_geoms = {i for i in range(m.ngeom) if m.geom_bodyid[i] in arm_bodies}
+        self._arm_collision_geoms = sorted(
+            i for i in self._arm_geoms if m.geom_contype[i] or m.geom_conaffinity[i])
         self._obstacle_bodies = {sc.parkable["damper"], sc.parkable["clamp"],
                                  sc.parkable["chassis"]}
         self.seated_depth_m = self._seated_depth()
@@ -177,6 +183,15 @@ class GroundWireGraspEnv(gym.Env):
             "visible_wire_px": visible,
         }
 
+    def _arm_wire_clearance(self) -> float:
+        """The smallest distance between the arm's collision geoms and the wire (m)."""
+        m, d = self._maker.scene.model, self._maker.scene.data
+        best = np.inf
+        fromto = np.zeros(6)
+        for g in self._arm_collision_geoms:
+            best = min(best, mujoco.mj_geomDistance(m, d, g, self._wire_geom, 0.2, fromto))
+        return float(best)
+
     def _contacts(self) -> dict:
         d = self._maker.scene.data
         m = self._maker.scene.model
@@ -246,8 +261,14 @@ class GroundWireGraspEnv(gym.Env):
         m, d = sc.model, sc.data
         self._maker.apply_world(cfg)
         mujoco.mj_resetData(m, d)
-        T_start, start = self._start_pose(rng)
-        sc.set_camera_pose(T_start, self._ready_qpos)
+        for _ in range(50):  # the arm starts clear of the wire (the open clamp lever too)
+            T_start, start = self._start_pose(rng)
+            sc.set_camera_pose(T_start, self._ready_qpos)
+            mujoco.mj_forward(m, d)
+            clearance = self._arm_wire_clearance()
+            if clearance >= START_CLEARANCE_M:
+                break
+        start["start_clearance_mm"] = 1000.0 * clearance
         self._q_ref = d.qpos[self._qadr].copy()
         d.ctrl[:] = self._q_ref
         mujoco.mj_forward(m, d)
