@@ -105,8 +105,11 @@ def plot_tolerance(tol: dict, path: Path) -> Path:
     titles = {"noise": "Gaussian noise: sigma_lambda (px), sigma_theta = half (deg)",
               "dropout": "dropout: share of frames with no detection",
               "bias": "constant lambda bias (px)"}
+    base = [p for p in tol.get("noise", []) if p["level"] == 0]  # the tracked oracle, no error
     for ax, kind in zip(axes, ("noise", "dropout", "bias"), strict=True):
         pts = tol.get(kind, [])
+        if kind != "noise":
+            pts = base + pts
         xs = [p["level"] for p in pts]
         ys = [p["success_rate"] for p in pts]
         ax.plot(xs, ys, "o-", color="C0")
@@ -180,8 +183,9 @@ def write_report(out: Path, res: dict) -> Path:
 def run_campaign(out: str | Path, *, episodes: int = 100, seed: int = 5000, workers: int = 1,
                  quick: bool = False, progress: bool = True, ray_address: str | None = None,
                  sources: tuple[str, ...] = CAMPAIGN_SOURCES, tolerance_episodes: int | None = None,
-                 still_frames: int | None = None) -> dict:
-    """Run the campaign and write campaign.md, campaign.csv, campaign.json, tolerance.png."""
+                 still_frames: int | None = None, tolerance: bool = True) -> dict:
+    """Run the campaign and write campaign.md, campaign.csv, campaign.json, tolerance.png
+    (``sources`` and ``tolerance`` select parts of it)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -195,7 +199,7 @@ def run_campaign(out: str | Path, *, episodes: int = 100, seed: int = 5000, work
         for t in episode_tasks(episodes, seed, source_spec(name)):
             tasks.append(t)
             keys.append(("method", name, None))
-    tol_specs = tolerance_specs(quick)
+    tol_specs = tolerance_specs(quick) if tolerance else []
     for kind, level, spec in tol_specs:
         for t in episode_tasks(n_tol, seed, spec):
             tasks.append(t)

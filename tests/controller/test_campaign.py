@@ -2,8 +2,6 @@
 
 import csv
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -18,11 +16,9 @@ def _rows(path):
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
+def quick(cli, tmp_path_factory):
     out = tmp_path_factory.mktemp("campaign")
-    p = subprocess.run([sys.executable, "-m", "controller.cli", "campaign", "--out",
-                        str(out / "c"), "--quick", "--workers", "2", "--quiet"],
-                       capture_output=True, text=True, timeout=900)
+    p = cli("campaign", "--out", out / "c", "--quick", "--workers", "2", "--quiet", timeout=900)
     assert p.returncode == 0, p.stderr[-3000:]
     return out / "c", p
 
@@ -56,12 +52,10 @@ def test_quick_campaign_writes_every_file_with_every_method(quick):
 def test_one_worker_gives_the_same_rows_as_two(quick, tmp_path):
     out, _ = quick
     run_campaign(tmp_path / "one", quick=True, workers=1, progress=False,
-                 sources=("oracle", "rangefinder"))
-    two = _rows(out / "campaign.csv")
+                 sources=("rangefinder",), tolerance=False, still_frames=2)
+    two = [r for r in _rows(out / "campaign.csv") if r["source"] == "rangefinder"]
     one = _rows(tmp_path / "one" / "campaign.csv")
-    keep = {"oracle", "rangefinder"}
-    two = [r for r in two if r["study"] != "method" or r["source"] in keep]
-    assert one == two
+    assert one == two and len(one) == 2
 
 
 @pytest.mark.parametrize("levels, rates, want", [

@@ -1,8 +1,6 @@
 """The detector commands end to end: train, evaluate, detect, and the bundled model's accuracy."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -16,9 +14,6 @@ from sim.generate import generate
 MIN_BUNDLED_ACCURACY = 0.22
 
 
-def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "controller.cli", *args], capture_output=True,
-                          text=True, timeout=300, cwd=cwd)
 
 
 @pytest.fixture(scope="module")
@@ -41,14 +36,14 @@ def test_bundled_model_accuracy_on_fresh_frames(small_sets):
     assert np.mean(accs) >= MIN_BUNDLED_ACCURACY, accs
 
 
-def test_train_evaluate_detect_round_trip(small_sets, tmp_path):
+def test_train_evaluate_detect_round_trip(cli, small_sets, tmp_path):
     model = tmp_path / "m.npz"
-    r = _cli("train", "--data", str(small_sets / "A"), "--out", str(model), "--per-image", "20",
+    r = cli("train", "--data", str(small_sets / "A"), "--out", str(model), "--per-image", "20",
              "--frames-per-set", "12", "--mining-rounds", "1", "--quiet")
     assert r.returncode == 0, r.stderr
     assert detector.load(model).params.beta == 0.2
     out = tmp_path / "eval.json"
-    r = _cli("evaluate", "--data", str(small_sets / "B"), "--model", str(model), "--json",
+    r = cli("evaluate", "--data", str(small_sets / "B"), "--model", str(model), "--json",
              str(out), "--limit", "8", "--quiet")
     assert r.returncode == 0, r.stderr
     res = json.loads(out.read_text())
@@ -56,14 +51,14 @@ def test_train_evaluate_detect_round_trip(small_sets, tmp_path):
         assert key in res
     assert res["n"] == 8 and 0 <= res["accuracy"] <= 1
     img = small_sets / "A" / "images" / "000000.png"
-    r = _cli("detect", "--model", str(model), str(img))
+    r = cli("detect", "--model", str(model), str(img))
     assert r.returncode == 0, r.stderr
     rec = json.loads(r.stdout.strip().splitlines()[0])
     assert set(rec) == {"image", "found", "theta_deg", "lambda_px"}
 
 
 @pytest.mark.parametrize("make_bad", ["missing", "garbage", "image"])
-def test_bad_model_or_image_is_one_line_exit_2(small_sets, tmp_path, make_bad):
+def test_bad_model_or_image_is_one_line_exit_2(cli, small_sets, tmp_path, make_bad):
     img = str(small_sets / "A" / "images" / "000001.png")
     model = tmp_path / "bad.npz"
     args = ["detect", "--model", str(model), img]
@@ -71,6 +66,6 @@ def test_bad_model_or_image_is_one_line_exit_2(small_sets, tmp_path, make_bad):
         model.write_bytes(b"not a model at all")
     elif make_bad == "image":
         args = ["detect", str(tmp_path / "nothing.png")]
-    r = _cli(*args)
+    r = cli(*args)
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr

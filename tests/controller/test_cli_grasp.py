@@ -2,22 +2,15 @@
 
 import csv
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 
-def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "controller.cli", *args], capture_output=True,
-                          text=True, timeout=300, cwd=cwd)
-
-
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(cli, tmp_path_factory):
     out = tmp_path_factory.mktemp("grasp")
-    p = _cli("grasp", "--episodes", "2", "--seed", "7", "--out", str(out / "report"),
+    p = cli("grasp", "--episodes", "2", "--seed", "7", "--out", str(out / "report"),
              "--json", str(out / "s.json"), "--video", str(out / "ep.mp4"), "--quiet")
     return p, out
 
@@ -63,8 +56,8 @@ def test_video_has_every_frame_with_overlay(run):
     (["--dropout", "1.5", "--features", "oracle"], "--dropout"),
     (["--seed", "-3"], "--seed"),
 ])
-def test_bad_arguments_exit_2_with_one_line(tmp_path, args, needle):
-    p = _cli("grasp", "--out", str(tmp_path / "r"), *args)
+def test_bad_arguments_exit_2_with_one_line(cli, tmp_path, args, needle):
+    p = cli("grasp", "--out", str(tmp_path / "r"), *args)
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], p.stderr

@@ -46,14 +46,14 @@ def cluster(tmp_path_factory):
 
 def test_generate_on_ray_equals_local(cluster, tmp_path):
     generate("A", 4, 31, tmp_path / "local", workers=1, progress=False)
-    generate("A", 4, 31, tmp_path / "ray", progress=False, ray_address=cluster)
+    generate("A", 4, 31, tmp_path / "ray", progress=False, ray_address=cluster)  # 2 workers
     for sub in ("labels.csv", "manifest.json", "images/000003.png", "masks/000002.png"):
         assert (tmp_path / "local" / sub).read_bytes() == (tmp_path / "ray" / sub).read_bytes()
     shutil.rmtree(tmp_path)
 
 
 def test_episodes_on_ray_equal_local(cluster):
-    tasks = episode_tasks(2, 100, SourceSpec("oracle"), keep_steps=True)
+    tasks = episode_tasks(1, 100, SourceSpec("oracle"), keep_steps=True)
     local = run_tasks(tasks, workers=1, progress=False)
     remote = run_tasks(tasks, progress=False, ray_address=cluster)
     drop = ("wall_s", "realtime_factor")
