@@ -153,7 +153,7 @@ def write_report(out: Path, res: dict) -> Path:
         "| failures |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for name in CAMPAIGN_SOURCES:
+    for name in (n for n in CAMPAIGN_SOURCES if n in res["methods"]):
         m = res["methods"][name]
         still = res["still"].get(name, {})
         sa = f"{still['A']['accuracy']:.3f}" if "A" in still else "(truth)"
