@@ -16,11 +16,11 @@ import io
 import math
 import multiprocessing as mp
 import statistics
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 __all__ = ["SourceSpec", "EpisodeTask", "episode_tasks", "EpisodeRunner", "run_tasks",
-           "summarise", "write_csv", "validate_spec", "summary_table", "CSV_HEAD"]
+           "summarise", "write_csv", "validate_spec", "summary_table"]
 
 SETS = ("A", "B")
 
@@ -168,8 +168,6 @@ def episode_row(task: EpisodeTask, res) -> dict:
     return row
 
 
-CSV_HEAD = ("episode", "seed", "set", "features", "method", "source", "success", "reason",
-            "time_to_grasp_s")
 
 _RUNNER: EpisodeRunner | None = None
 
@@ -286,6 +284,3 @@ def write_csv(rows: list[dict], path: str | Path) -> Path:
 def spec_dict(spec: SourceSpec) -> dict:
     return {**asdict(spec), "label": spec.label}
 
-
-def perturbed(**errors) -> SourceSpec:
-    return replace(SourceSpec(features="perturbed"), **errors)

@@ -96,7 +96,6 @@ class GraspController:
         self.state = GraspState.ALIGN
         self._since = 0.0
         self._retries = 0
-        self._q0: np.ndarray | None = None
         self._R0: np.ndarray | None = None
         self._p0: np.ndarray | None = None
         self._sweep = 1.0
@@ -195,8 +194,7 @@ class GraspController:
         depth_known = bool(np.isfinite(f.depth_m))
         if not depth_known:
             f = Features(f.found, f.theta_deg, f.lambda_px, self.nominal_depth_m, f.fresh)
-        if self._q0 is None:
-            self._q0 = q.copy()
+        if self._R0 is None:
             T0 = self.arm.T_world_camera_cv(q)
             self._R0, self._p0 = T0.rotation.copy(), T0.translation.copy()
             if not f.found:

@@ -18,7 +18,7 @@ from .features import n_features, patch_features
 from .lbp import _lbp_codes
 from .line import centre_edge_pair, fit_line, line_endpoints, theta_lambda_from_line
 from .model import load_model_file, save_model_file
-from .patches import box_centres_uv, grid_boxes
+from .patches import box_centres_uv, grid_boxes, points_on_mask
 from .svm import RBFDecision
 
 __all__ = [
@@ -129,12 +129,7 @@ def detection_from_centres(
     """
     centres = np.asarray(centres_uv, dtype=np.float64).reshape(-1, 2)
     if ignore is not None and len(centres):
-        mask = np.asarray(ignore, dtype=bool)
-        if mask.shape != tuple(shape[:2]):
-            raise DetectorError(f"ignore mask has shape {mask.shape}; the image is {shape[:2]}")
-        u = np.clip(np.rint(centres[:, 0]).astype(int), 0, mask.shape[1] - 1)
-        v = np.clip(np.rint(centres[:, 1]).astype(int), 0, mask.shape[0] - 1)
-        centres = centres[~mask[v, u]]
+        centres = centres[~points_on_mask(ignore, centres, shape)]
     rng = np.random.default_rng(0 if rng is None else rng)
     fit = fit_line(centres, threshold_px=threshold_px, iterations=iterations, rng=rng)
     if centre_pairs and fit:

@@ -13,7 +13,8 @@ import numpy as np
 
 from ._validate import DetectorError, check_int
 
-__all__ = ["stride", "patch_count", "grid_boxes", "box_centres_uv", "patch_index"]
+__all__ = ["stride", "patch_count", "grid_boxes", "box_centres_uv", "patch_index",
+           "points_on_mask"]
 
 
 def stride(m: int) -> int:
@@ -82,3 +83,14 @@ def patch_index(boxes: np.ndarray, w: int, m: int) -> np.ndarray:
     """(K, m·m) flat pixel indices of each box into a C-contiguous image of width ``w``."""
     base = boxes[:, 0] * w + boxes[:, 1]
     return base[:, None] + _offsets(int(w), int(m))[None, :]
+
+
+def points_on_mask(mask, points_uv: np.ndarray, shape) -> np.ndarray:
+    """Which points (K, 2) in (u, v) fall on the (H, W) bool ``mask`` (an ``ignore`` mask);
+    DetectorError when the mask is not the image's shape."""
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != tuple(shape[:2]):
+        raise DetectorError(f"ignore mask has shape {mask.shape}; the image is {shape[:2]}")
+    u = np.clip(np.rint(points_uv[:, 0]).astype(int), 0, mask.shape[1] - 1)
+    v = np.clip(np.rint(points_uv[:, 1]).astype(int), 0, mask.shape[0] - 1)
+    return mask[v, u]

@@ -41,6 +41,7 @@ import numpy as np
 from .._validate import DetectorError, as_gray_uint8
 from ..core import Detection
 from ..line import line_endpoints, theta_lambda_from_line
+from ..patches import points_on_mask
 
 __all__ = ["HoughDetector", "DEFAULTS"]
 
@@ -158,7 +159,7 @@ class HoughDetector:
         seg = self.segments(gray)
         mids = (seg[:, :2] + seg[:, 2:]) / 2.0
         if ignore is not None and len(seg):
-            keep = ~_on_mask(ignore, mids, shape)
+            keep = ~points_on_mask(ignore, mids, shape)
             seg, mids = seg[keep], mids[keep]
         common = dict(n_patches=0, n_positives=len(seg), centres_uv=mids)
         pair = self.best_pair(seg)
@@ -192,13 +193,3 @@ class HoughDetector:
             endpoints_uv=line_endpoints(point, direction, shape),
             **common,
         )
-
-
-def _on_mask(mask, points_uv: np.ndarray, shape) -> np.ndarray:
-    """Which points (K, 2) in (u, v) fall on the (H, W) bool ``mask``."""
-    mask = np.asarray(mask, dtype=bool)
-    if mask.shape != tuple(shape[:2]):
-        raise DetectorError(f"ignore mask has shape {mask.shape}; the image is {shape[:2]}")
-    u = np.clip(np.rint(points_uv[:, 0]).astype(int), 0, mask.shape[1] - 1)
-    v = np.clip(np.rint(points_uv[:, 1]).astype(int), 0, mask.shape[0] - 1)
-    return mask[v, u]

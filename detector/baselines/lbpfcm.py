@@ -55,7 +55,7 @@ from .._validate import DetectorError, as_gray_uint8, check_int
 from ..core import Detection
 from ..lbp import _lbp_codes
 from ..line import fit_line, line_endpoints, theta_lambda_from_line
-from ..patches import box_centres_uv, grid_boxes, patch_index, stride
+from ..patches import box_centres_uv, grid_boxes, patch_index, points_on_mask, stride
 
 __all__ = ["LbpFcmDetector", "fuzzy_cmeans", "texture_features", "DEFAULTS"]
 
@@ -223,9 +223,7 @@ class LbpFcmDetector:
         centres_all = box_centres_uv(boxes, m)
         usable = np.ones(n, dtype=bool)
         if ignore is not None:
-            from .hough import _on_mask
-
-            usable = ~_on_mask(ignore, centres_all, shape)
+            usable = ~points_on_mask(ignore, centres_all, shape)
         best = None
         for k in range(2):
             members = (U[:, k] > float(p["member_threshold"])) & usable
