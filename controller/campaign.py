@@ -32,9 +32,9 @@ from .methods import METHODS
 __all__ = ["run_campaign", "tolerance_specs", "noise_threshold", "CAMPAIGN_SOURCES"]
 
 CAMPAIGN_SOURCES = ("oracle", *METHODS)
-NOISE_PX = (0.0, 2.0, 4.0, 8.0, 12.0, 16.0)  # σ_λ; σ_θ = σ_λ / 2 degrees
-DROPOUT = (0.25, 0.5, 0.75, 0.9)
-BIAS_PX = (2.0, 4.0, 8.0)
+NOISE_PX = (0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 16.0)  # σ_λ; σ_θ = σ_λ / 2 degrees
+DROPOUT = (0.25, 0.5, 0.6, 0.75, 0.9)
+BIAS_PX = (1.0, 2.0, 4.0, 6.0, 8.0)
 QUICK_NOISE_PX = (0.0, 8.0)
 QUICK_DROPOUT = (0.5,)
 QUICK_BIAS_PX = (4.0,)
@@ -192,7 +192,7 @@ def run_campaign(out: str | Path, *, episodes: int = 100, seed: int = 5000, work
     if quick:
         episodes = min(episodes, 2)
     n_tol = tolerance_episodes or (2 if quick else max(2, min(episodes, 40)))
-    frames = still_frames or (12 if quick else 100)
+    frames = still_frames or (12 if quick else 200)
     still = _still_accuracy(out, frames, seed, workers, progress, ray_address)
     tasks, keys = [], []
     for name in sources:

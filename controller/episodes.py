@@ -49,6 +49,12 @@ class SourceSpec:
                              f"{self.features!r}")
 
     @property
+    def looks(self) -> bool:
+        """Whether the source reads the camera image (the oracle and the rangefinders do not:
+        their episodes are played without rendering it, see ``GroundWireGraspEnv``)."""
+        return self.features == "detector" and self.method != "rangefinder"
+
+    @property
     def label(self) -> str:
         if self.features == "oracle":
             return "oracle"
@@ -127,7 +133,8 @@ class EpisodeRunner:
         from .loop import run_episode
 
         res = run_episode(self.env, task.seed, arm=self.arm, source=self.source(task.spec),
-                          set_name=task.set, record=task.keep_steps, on_step=on_step)
+                          set_name=task.set, record=task.keep_steps, on_step=on_step,
+                          images=task.spec.looks or on_step is not None)
         return episode_row(task, res), res.steps
 
     def close(self) -> None:

@@ -275,6 +275,11 @@ class GraspController:
                 return qdot
             if s is GraspState.APPROACH:
                 return self._servo_qdot(q, f, self.seated_depth_m - self.press_m)
+        if s in (GraspState.CLOSE, GraspState.VERIFY) and f.found and f.fresh and depth_known:
+            # keep pressing the wire into the groove while the clamp closes: the arm's position
+            # servo alone holds the gripper where it stopped, which can leave the wire a
+            # millimetre short of the groove's bottom
+            qdot = self._servo_qdot(q, f, self.seated_depth_m - self.press_m, hold_line=True)
         if s is GraspState.CLOSE:
             qdot[self._clamp] = self.arm.velocity_limit[self._clamp]
             if q[self._clamp] > 0.9 * self.arm.upper[self._clamp]:

@@ -189,7 +189,8 @@ def _classify(info: dict, ctl: GraspController) -> str:
 
 def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
                 record: bool = True, *, source=None, set_name: str | None = None,
-                on_step: Callable[[dict, dict, dict], None] | None = None) -> EpisodeResult:
+                on_step: Callable[[dict, dict, dict], None] | None = None,
+                images: bool = True) -> EpisodeResult:
     """One episode: the oracle's features (``detector`` and ``source`` None), a detector's
     (``detector``: anything with ``detect(image)``), or any feature ``source``.
 
@@ -201,7 +202,8 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     if source is None:
         source = OracleSource() if detector is None else DetectorSource(detector)
     t0 = time.perf_counter()
-    obs, info = env.reset(seed=seed, options={"set": set_name} if set_name else None)
+    options = {"images": bool(images)} | ({"set": set_name} if set_name else {})
+    obs, info = env.reset(seed=seed, options=options)
     start, config = dict(info.get("start", {})), dict(info.get("config", {}))
     ep_set = str(info.get("set", ""))
     dt = 1.0 / env.metadata["render_fps"]

@@ -20,6 +20,11 @@ episode in ten the wire starts out of view, 42 to 47 degrees to the side of the 
 - ``info``: the oracle's ``theta_deg``, ``lambda_px`` and ``has_wire`` (CONVENTIONS §1),
   ``depth_m``, ``width_px``, the reward terms, the grasp checks, ``set`` and the episode's
   randomised parameters (at reset).
+- ``reset(options={"set": "A"|"B", "images": False})``: ``set`` fixes the data set's conditions;
+  ``images=False`` plays the episode without the camera image (``obs["image"]`` black), for
+  feature sources that do not look at it (the oracle, the rangefinders).  The segmentation pass
+  still runs (the oracle counts the wire's visible pixels), physics, rangefinders and labels are
+  the same, and no random draw depends on it, so the episode is the same, about twice as fast.
 - Reward: ``-|λ|/160 - |θ|/90`` (alignment) ``- |d - d*|/0.3`` (approach to the seated distance
   d* of the camera from the wire axis) ``+ 10`` once the grasp holds; terms in ``info``.
 - Terminates when the grasp holds (clamp closed on the wire, wire seated: its axis within 3 mm
@@ -120,6 +125,7 @@ class GroundWireGraspEnv(gym.Env):
             self._ready_qpos[m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, joint)]] = value
         self._cfg = None
         self._image = None
+        self._images = True
         self.self_mask = np.zeros((self._maker.opts.height, self._maker.opts.width), bool)
 
     # ------------------------------------------------------------------ helpers
@@ -232,7 +238,7 @@ class GroundWireGraspEnv(gym.Env):
     def _observe(self) -> tuple[dict, dict]:
         sc = self._maker.scene
         d = sc.data
-        image, seg, T = self._maker.render_camera(self._cfg)
+        image, seg, T = self._maker.render_camera(self._cfg, image=self._images)
         self._image, self._seg = image, seg
         central, fan = sc.rangefinder_readings()
         readings = np.concatenate([[central], fan]) if sc.range_sensor is not None else fan
@@ -251,6 +257,7 @@ class GroundWireGraspEnv(gym.Env):
         rng = self.np_random
         drawn = SETS[int(rng.integers(len(SETS)))]  # drawn always: the same draws follow
         set_name = (options or {}).get("set") or self.wire_set or drawn
+        self._images = bool((options or {}).get("images", True))
         if set_name not in SETS:
             raise ValueError(f"options['set'] must be one of {SETS}, got {set_name!r}")
         cfg = self._maker.sample(rng, set_name)

@@ -167,10 +167,15 @@ class FrameMaker:
         m.tex_data[self._tex_adr:self._tex_adr + tex.size] = tex.ravel()
         self.renderer.upload_texture(sc.wire_tex_id)
 
-    def render_camera(self, cfg: FrameConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The camera's image of the current state: ``(image, geom ids, T_world_camera_cv)``."""
-        rgb, seg = self.renderer.render(self.scene.data)
+    def render_camera(self, cfg: FrameConfig, image: bool = True
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The camera's image of the current state: ``(image, geom ids, T_world_camera_cv)``;
+        with ``image`` False only the geom ids are rendered and the image is black."""
         T = self.camera_pose_cv()
+        if not image:
+            seg = self.renderer.render_segmentation(self.scene.data)
+            return np.zeros((*seg.shape, 3), np.uint8), seg, T
+        rgb, seg = self.renderer.render(self.scene.data)
         return self._camera_image(cfg, rgb, seg, T)[0], seg, T
 
     def _pose_scene(self, cfg: FrameConfig) -> None:

@@ -52,6 +52,16 @@ class FrameRenderer:
         rgb = np.flipud(self._rgb).copy()
         if not segmentation:
             return rgb, None
+        return rgb, self._segmentation()
+
+    def render_segmentation(self, data: mujoco.MjData) -> np.ndarray:
+        """Only the geom id image (H, W) int32 (-1 background), without the RGB pass."""
+        self._gl.make_current()
+        mujoco.mjv_updateScene(self.model, data, self._opt, self._pert, self._cam,
+                               mujoco.mjtCatBit.mjCAT_ALL, self._scn)
+        return self._segmentation()
+
+    def _segmentation(self) -> np.ndarray:
         flags = self._scn.flags
         flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = 1
         flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 1
@@ -70,7 +80,7 @@ class FrameRenderer:
             g = geoms[k]
             if g.segid >= 0 and g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
                 lut[g.segid + 1] = g.objid
-        return rgb, lut[np.clip(segid, 0, n)]
+        return lut[np.clip(segid, 0, n)]
 
     def close(self) -> None:
         if self._gl is not None:

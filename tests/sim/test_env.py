@@ -37,6 +37,29 @@ def test_same_seed_same_episode(env):
     assert not np.array_equal(a[0][0], c[0][0])
 
 
+def test_episode_without_images_is_the_same_episode(env):
+    """``images=False`` skips the camera image only: the same states, ranges and labels."""
+    def run(images):
+        obs, info = env.reset(seed=22, options={"images": images, "set": "B"})
+        rows = [(obs["qpos"].copy(), obs["range"].copy(), info["theta_deg"], info["lambda_px"],
+                 info["has_wire"])]
+        rng = np.random.default_rng(3)
+        for _ in range(5):
+            obs, r, *_, info = env.step(rng.uniform(-0.5, 0.5, env.action_space.shape)
+                                        .astype(np.float32))
+            rows.append((obs["qpos"].copy(), obs["range"].copy(), info["theta_deg"],
+                         info["lambda_px"], info["has_wire"], r))
+        return rows, obs["image"]
+
+    with_images, image = run(True)
+    without, black = run(False)
+    assert image.any() and not black.any()
+    assert black.shape == image.shape and env.observation_space["image"].contains(black)
+    for a, b in zip(with_images, without, strict=True):
+        assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert with_images[0][4] == 1  # the wire is in view: the labels were compared, not blanks
+
+
 def test_observations_in_space_and_limits_kept(env):
     obs, info = env.reset(seed=5)
     m = env.unwrapped._maker.scene.model
