@@ -78,9 +78,13 @@ def bench_loop(episodes: int, seed: int) -> dict:
     res: dict = {}
     try:
         runner.run(episode_tasks(1, seed, SourceSpec("oracle"))[0])  # warm-up
-        for label, spec in (("oracle", SourceSpec("oracle")),
-                            ("ahsl", SourceSpec("detector", "ahsl"))):
-            rows = [runner.run(t)[0] for t in episode_tasks(episodes, seed, spec)]
+        # the oracle as the campaign plays it (no camera image), the oracle with the image
+        # rendered (what a looking source pays besides its detector), and AHSL
+        for label, spec, images in (("oracle", SourceSpec("oracle"), False),
+                                    ("oracle_rendered", SourceSpec("oracle"), True),
+                                    ("ahsl", SourceSpec("detector", "ahsl"), True)):
+            rows = [runner.run(t, images=images)[0]
+                    for t in episode_tasks(episodes, seed, spec)]
             sim_s = sum(float(r["sim_time_s"]) for r in rows)
             wall = sum(float(r["wall_s"]) for r in rows)
             res[label] = {"episodes": len(rows), "sim_s": sim_s, "wall_s": wall,

@@ -129,12 +129,17 @@ class EpisodeRunner:
                                   obs_range_names=self.env.range_names)
         return DetectorSource(det, spec.method)
 
-    def run(self, task: EpisodeTask, on_step=None) -> tuple[dict, list]:
+    def run(self, task: EpisodeTask, on_step=None, images: bool | None = None
+            ) -> tuple[dict, list]:
+        """Play ``task``; the camera image is rendered when the source looks at it, when
+        ``on_step`` is given (videos) or when ``images`` says so."""
         from .loop import run_episode
 
+        if images is None:
+            images = task.spec.looks or on_step is not None
         res = run_episode(self.env, task.seed, arm=self.arm, source=self.source(task.spec),
                           set_name=task.set, record=task.keep_steps, on_step=on_step,
-                          images=task.spec.looks or on_step is not None)
+                          images=images)
         return episode_row(task, res), res.steps
 
     def close(self) -> None:
