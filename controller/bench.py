@@ -6,8 +6,8 @@
 - detector: the AHSL pipeline against the straightforward reference (scikit-image LBP on each
   patch and scikit-learn's ``SVC.predict``) and OpenCV's Canny + HoughLines on the same frames.
 - loop: the closed loop's real-time factor (simulated seconds per wall second, 20 Hz camera, one
-  process) with AHSL in the loop against the same episodes with the oracle's features (the env
-  and controller alone), and where a control step's time goes.
+  process) with AHSL in the loop against the same episodes with the oracle's features, played
+  without the camera image (the env and controller alone) and with it rendered.
 """
 
 from __future__ import annotations

@@ -180,7 +180,6 @@ def episode_row(task: EpisodeTask, res) -> dict:
     return row
 
 
-
 _RUNNER: EpisodeRunner | None = None
 
 

@@ -44,9 +44,7 @@ class FrameRenderer:
 
     def render(self, data: mujoco.MjData, segmentation: bool = True):
         """``(rgb (H, W, 3) uint8, geom_ids (H, W) int32 or None)``; geom id -1 is background."""
-        self._gl.make_current()
-        mujoco.mjv_updateScene(self.model, data, self._opt, self._pert, self._cam,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scn)
+        self._update_scene(data)
         mujoco.mjr_render(self._rect, self._scn, self._con)
         mujoco.mjr_readPixels(self._rgb, None, self._rect, self._con)
         rgb = np.flipud(self._rgb).copy()
@@ -56,12 +54,16 @@ class FrameRenderer:
 
     def render_segmentation(self, data: mujoco.MjData) -> np.ndarray:
         """Only the geom id image (H, W) int32 (-1 background), without the RGB pass."""
+        self._update_scene(data)
+        return self._segmentation()
+
+    def _update_scene(self, data: mujoco.MjData) -> None:
         self._gl.make_current()
         mujoco.mjv_updateScene(self.model, data, self._opt, self._pert, self._cam,
                                mujoco.mjtCatBit.mjCAT_ALL, self._scn)
-        return self._segmentation()
 
     def _segmentation(self) -> np.ndarray:
+        """The geom id pass of the scene last updated."""
         flags = self._scn.flags
         flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = 1
         flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 1

@@ -14,8 +14,6 @@ from sim.generate import generate
 MIN_BUNDLED_ACCURACY = 0.22
 
 
-
-
 @pytest.fixture(scope="module")
 def small_sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("sets")
