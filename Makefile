@@ -17,7 +17,7 @@ demo: $(STAMP)
 	$(VENV)/bin/wiregrasp demo
 
 test: $(STAMP)
-	$(VENV)/bin/ruff check sim detector controller tests
+	$(VENV)/bin/ruff check conventions.py assets sim detector controller tests
 	$(VENV)/bin/python -m pytest -q
 
 # Rebuilds the bundled detector model (assets/models/ahsl_default.npz) from generated sets.
@@ -28,7 +28,7 @@ model: $(STAMP)
 		--out assets/models/ahsl_default.npz
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check sim detector controller tests
+	$(VENV)/bin/ruff check conventions.py assets sim detector controller tests
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

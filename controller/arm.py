@@ -22,12 +22,14 @@ coincide. Joint velocity limits come from the ``velocity_limit_<joint>`` numeric
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pinocchio as pin
+
+import assets
+from conventions import R_MUJOCO_CV, Intrinsics
 
 __all__ = [
     "ARM_XML",
@@ -36,18 +38,11 @@ __all__ = [
     "CAMERA_NAME",
     "CAMERA_CV_FRAME",
     "GROOVE_FRAME",
-    "IMAGE_WIDTH",
-    "IMAGE_HEIGHT",
-    "FOVY_DEG",
-    "HOME_CAMERA_POSITION",
-    "HOME_CAMERA_ROTATION_MUJOCO",
-    "R_MUJOCO_CV",
     "ArmModel",
-    "camera_intrinsics",
     "qpos_adr_from_mjmodel",
 ]
 
-ARM_XML: Path = Path(__file__).resolve().parent.parent / "assets" / "robot" / "arm.xml"
+ARM_XML: Path = assets.path(assets.ROBOT_MJCF)
 
 #: Every actuated joint, in Pinocchio's q order (also the actuator order in arm.xml).
 ACTUATED_JOINTS: tuple[str, ...] = (
@@ -64,34 +59,6 @@ SERVO_JOINTS: tuple[str, ...] = ACTUATED_JOINTS[:5]
 CAMERA_NAME = "hand_eye"
 CAMERA_CV_FRAME = "hand_eye_cv"
 GROOVE_FRAME = "groove_center"
-IMAGE_WIDTH = 320
-IMAGE_HEIGHT = 240
-FOVY_DEG = 60.0
-
-#: Camera position in the arm_base frame in the ``home`` keyframe [m] (checked by the tests).
-HOME_CAMERA_POSITION = np.array([0.0112928, 0.0, 0.5626678])
-#: Camera orientation (MuJoCo convention, columns = camera x, y, z in the base frame) at home:
-#: camera x = base +y, camera y (image up) = base +x, camera -z (view direction) = base +z.
-HOME_CAMERA_ROTATION_MUJOCO = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-
-#: Rotation from the CV camera frame to the MuJoCo camera frame (and back: it is its own inverse).
-R_MUJOCO_CV = np.diag([1.0, -1.0, -1.0])
-
-
-def camera_intrinsics(
-    width: int = IMAGE_WIDTH, height: int = IMAGE_HEIGHT, fovy_deg: float = FOVY_DEG
-) -> np.ndarray:
-    """The 3x3 pinhole matrix K of a MuJoCo camera (square pixels, vertical field of view).
-
-    ``fy = fx = (height / 2) / tan(fovy / 2)``, principal point ``((width-1)/2, (height-1)/2)``
-    (CONVENTIONS §1: pixel centres at integer coordinates).
-    """
-    if width <= 0 or height <= 0:
-        raise ValueError(f"width and height must be positive, got {width} x {height}")
-    if not 0.0 < fovy_deg < 180.0:
-        raise ValueError(f"fovy_deg must be in (0, 180), got {fovy_deg}")
-    f = 0.5 * height / math.tan(math.radians(fovy_deg) / 2.0)
-    return np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
 
 
 def qpos_adr_from_mjmodel(mjmodel: mujoco.MjModel, prefix: str = "") -> np.ndarray:
@@ -247,9 +214,6 @@ class ArmModel:
         rng = np.random.default_rng(rng)
         return rng.uniform(self.lower, self.upper)
 
-    def clip_q(self, q: np.ndarray) -> np.ndarray:
-        return np.clip(self._check_q(q), self.lower, self.upper)
-
     def integrate(self, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
         """``pin.integrate(model, q, v * dt)`` (never q + v)."""
         v = np.asarray(v, dtype=float)
@@ -291,7 +255,8 @@ class ArmModel:
             self.model, self.data, self.camera_cv_frame_id, pin.ReferenceFrame.LOCAL
         ).copy()
 
-    def camera_intrinsics(self) -> np.ndarray:
-        """K of the hand-eye camera at its MJCF resolution and fovy."""
+    @property
+    def intrinsics(self) -> Intrinsics:
+        """The hand-eye camera's pinhole intrinsics at its MJCF resolution and fovy."""
         w, h = self.camera_resolution
-        return camera_intrinsics(w, h, self.fovy_deg)
+        return Intrinsics(w, h, self.fovy_deg)

@@ -15,8 +15,9 @@ The servo runs in feature space: the task Jacobian is the interaction matrix of 
 plus two rows that keep the optical axis at its start direction (the wire stays parallel to
 the image plane, as a seated wire must), solved by damped least squares within the joint
 position and velocity limits (:mod:`controller.ik`).  The depth is the distance to the wire's
-axis: the oracle's, or from the wire's apparent width when a detector drives (see
-:func:`controller.servo.depth_from_width`).
+axis: the oracle's, or, when a detector drives, the gripper's rangefinders' (the nearest beam
+that hits, plus a wire radius: :class:`controller.loop.DepthFromRange`); while no beam sees the
+wire the depth is held and ``nominal_depth_m`` stands in for it in the interaction matrix.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ import enum
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from conventions import NO_WIRE_LAMBDA_PX, NO_WIRE_THETA_DEG
 
 from .arm import SERVO_JOINTS, ArmModel
 from .ik import solve_joint_velocities
@@ -48,8 +51,8 @@ class Features:
     """What the controller sees of the wire in one frame."""
 
     found: bool
-    theta_deg: float = 0.0
-    lambda_px: float = 1000.0
+    theta_deg: float = NO_WIRE_THETA_DEG
+    lambda_px: float = NO_WIRE_LAMBDA_PX
     depth_m: float = float("nan")
     fresh: bool = True  # measured on this frame (False: a tracker's held estimate)
 
@@ -69,20 +72,23 @@ class GraspController:
     arm: ArmModel
     seated_depth_m: float
     dt: float = 0.05
-    gains: tuple[float, ...] = (1.2, 1.2, 1.0, 2.0, 2.0)  # λ, θ, d, tilt x, tilt y (1/s)
-    speed_fraction: float = 0.5  # of the joint velocity limits, while servoing
+    # Feature-space gains (1/s) of λ, θ, d and the two tilt rows: each error decays about as
+    # exp(-gain t), so λ and θ settle in about 2.5 s and the tilt, which must stay put while the
+    # arm moves, twice as fast.
+    gains: tuple[float, ...] = (1.2, 1.2, 1.0, 2.0, 2.0)
+    speed_fraction: float = 0.5  # of the joint velocity limits while servoing: smooth, no jerk
     press_m: float = 0.003  # the approach target lies this far inside the seated depth
-    align_px: float = 4.0
-    align_deg: float = 1.5
-    close_px: float = 2.0
-    close_deg: float = 1.0
-    close_depth_m: float = 0.0015
-    realign_px: float = 12.0
-    verify_s: float = 1.5
-    max_retries: int = 2
+    align_px: float = 4.0  # ALIGN ends within this λ (px) ...
+    align_deg: float = 1.5  # ... and this θ: close enough for the approach to finish the job
+    close_px: float = 2.0  # seated, CLOSE starts within this λ (px) and θ: the groove's 3 mm
+    close_deg: float = 1.0  # and 3 deg seat tolerance, with margin for the detector's error
+    close_depth_m: float = 0.0015  # "pressed in": the depth within this of the seated depth
+    realign_px: float = 12.0  # APPROACH falls back to ALIGN when λ drifts past this
+    verify_s: float = 1.5  # VERIFY waits this long for the env to confirm the grasp (0.5 s)
+    max_retries: int = 2  # RETRY at most this often, then ABORT
     search_speed: float = 0.1  # m/s of the camera's sideways sweep while searching
     search_span_m: float = 0.22  # the sweep reaches this far either side of the start
-    search_backoff_m: float = 0.06
+    search_backoff_m: float = 0.06  # SEARCH first backs off this far along the optical axis
     align_depth_m: float = 0.2  # ALIGN keeps the wire at least this far (clear of the lever)
     align_stall_s: float = 4.0  # ALIGN gives up when it has not improved for this long
     nominal_depth_m: float = 0.2  # in the interaction matrix while the depth is unknown
@@ -90,6 +96,14 @@ class GraspController:
     seat_wait_s: float = 1.0  # pressed in this long, CLOSE accepts twice the line tolerances
     stall_s: float = 2.0  # APPROACH gives up when the depth has not shrunk by stall_m in this
     stall_m: float = 0.001
+    clamp_closed_fraction: float = 0.9  # VERIFY starts once the clamp is this far closed
+    clamp_open_rad: float = 0.05  # RETRY realigns once the clamp is open to within this
+    backoff_gain: float = 2.0  # 1/s of SEARCH's back-off along the optical axis
+    backoff_done_m: float = 0.01  # the sweep starts once the back-off is within this
+    align_cost_px_per_deg: float = 10.0  # ALIGN's progress: |λ| + this x |θ| (px)
+    align_progress_px: float = 1.0  # ... counts as progress when it drops by this much
+    retreat_margin_m: float = 0.01  # ALIGN backs off first when nearer than align_depth - this
+    retreat_progress_m: float = 0.003  # a back-off that gains less than this is not headway
     transitions: list[Transition] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -109,6 +123,7 @@ class GraspController:
         self._retreat_blocked = False
         self._servo = np.array([self.arm.q_index[j] for j in SERVO_JOINTS])
         self._clamp = self.arm.q_index["clamp"]
+        self._f = self.arm.intrinsics.f
 
     @property
     def retries(self) -> int:
@@ -132,8 +147,10 @@ class GraspController:
         return qdot
 
     def _progress(self, t: float, cost: float | None) -> bool:
-        """Track ALIGN's progress; True when ``cost`` has not dropped by 1 in align_stall_s."""
-        if cost is None or self._align_best is None or cost < self._align_best[0] - 1.0:
+        """Track ALIGN's progress; True when ``cost`` has not dropped by align_progress_px in
+        align_stall_s."""
+        best = self._align_best
+        if cost is None or best is None or cost < best[0] - self.align_progress_px:
             self._align_best = (np.inf if cost is None else cost, t)
             return False
         return t - self._align_best[1] > self.align_stall_s
@@ -158,8 +175,8 @@ class GraspController:
         # camera, to one side: sweeping sideways near the wire would swing it into the wire),
         # then sweep
         back = float(off @ z_move) + self.search_backoff_m
-        sweep = self._sweep * self.search_speed if abs(back) < 0.01 else 0.0
-        lin = sweep * x0 - 2.0 * back * z_move
+        sweep = self._sweep * self.search_speed if abs(back) < self.backoff_done_m else 0.0
+        lin = sweep * x0 - self.backoff_gain * back * z_move
         Jc = self.arm.camera_jacobian_cv(q)[:, self._servo]
         v = np.concatenate([lin, self.gains[3] * np.array([-z0[1], z0[0]])])
         return self._solve(q, Jc[:5], v)
@@ -169,7 +186,8 @@ class GraspController:
         """Servo (λ, θ) to zero and the depth to ``depth_target`` (None: hold it); with
         ``hold_line`` only the depth moves (λ and θ held where they are)."""
         a = self.arm
-        task = WireServoTask(depth_target_m=depth_target if depth_target else f.depth_m)
+        task = WireServoTask(depth_target_m=depth_target if depth_target else f.depth_m,
+                             f=self._f)
         e = task.error(f.theta_deg, f.lambda_px, f.depth_m)
         if hold_line:
             e = e * np.array([0.0, 0.0, 1.0])
@@ -215,11 +233,11 @@ class GraspController:
         if s in (GraspState.ALIGN, GraspState.APPROACH) and not f.fresh:
             return qdot  # a held estimate: stand still until the next measurement
         if s is GraspState.ALIGN:
-            if (depth_known and f.depth_m < self.align_depth_m - 0.01
+            if (depth_known and f.depth_m < self.align_depth_m - self.retreat_margin_m
                     and abs(f.lambda_px) >= self.align_px and not self._retreat_blocked):
                 # too near to move sideways: first straight back along the line of sight,
                 # unless that makes no headway (then align from here)
-                if self._retreat is None or f.depth_m > self._retreat[0] + 0.003:
+                if self._retreat is None or f.depth_m > self._retreat[0] + self.retreat_progress_m:
                     self._retreat = (f.depth_m, t)
                 elif t - self._retreat[1] > self.stall_s:
                     self._retreat_blocked = True
@@ -228,7 +246,8 @@ class GraspController:
                                  "aligning from here"))
                 self._progress(t, None)
                 return self._servo_qdot(q, f, self.align_depth_m, hold_line=True)
-            if self._progress(t, abs(f.lambda_px) + 10.0 * abs(f.theta_deg)):
+            if self._progress(t, abs(f.lambda_px)
+                              + self.align_cost_px_per_deg * abs(f.theta_deg)):
                 self.limit_reached = True
                 self._go(GraspState.ABORT, t,
                          f"alignment stalled at lambda {f.lambda_px:.1f} px, theta "
@@ -282,7 +301,7 @@ class GraspController:
             qdot = self._servo_qdot(q, f, self.seated_depth_m - self.press_m, hold_line=True)
         if s is GraspState.CLOSE:
             qdot[self._clamp] = self.arm.velocity_limit[self._clamp]
-            if q[self._clamp] > 0.9 * self.arm.upper[self._clamp]:
+            if q[self._clamp] > self.clamp_closed_fraction * self.arm.upper[self._clamp]:
                 self._go(GraspState.VERIFY, t, "clamp closed")
             return qdot
         if s is GraspState.VERIFY:
@@ -296,7 +315,7 @@ class GraspController:
             return qdot
         if s is GraspState.RETRY:
             qdot[self._clamp] = -self.arm.velocity_limit[self._clamp]
-            if q[self._clamp] < 0.05:
+            if q[self._clamp] < self.clamp_open_rad:
                 self._go(GraspState.ALIGN, t, "clamp open again")
             return qdot
         return qdot  # ABORT: stand still

@@ -23,12 +23,6 @@ Method
    longer do the whole task (rank of their Jacobian < m), the best candidate seen is scaled down
    (``qdot = s a + b``, the largest feasible task scale s in [0, 1]); ``task_scale`` reports s.
    Direction of the task motion is kept; only its speed drops.
-4. Posture, with lower priority: ``k (q_posture - q)`` projected onto the null space of the free
-   joints' columns of J (exact pseudo-inverse, so ``J qdot`` is unchanged) and added as far as
-   the bounds allow (a factor in [0, 1]).
-
-With a 6-joint arm and a 6-D twist there is no null space left for the posture; passing the
-task in feature space instead (``J_s = L J_camera``, ``v_task = -K e``) frees 6 - m directions.
 """
 
 from __future__ import annotations
@@ -128,14 +122,11 @@ class IkSolution:
 
 
 def solve_joint_velocities(J, v_task, q, q_min, q_max, v_max, dt: float, *,
-                           q_posture=None, posture_gain: float = 1.0,
                            limit_gain: float = 0.9, sigma_threshold: float = 0.05,
                            damping_max: float = 0.05) -> IkSolution:
     """Joint velocities (n,) that do ``J qdot = v_task`` within the joint limits (module doc).
 
     J: (m, n); v_task: (m,); q, q_min, q_max, v_max: (n,); dt: the control step in s.
-    q_posture: (n,) preferred configuration pulled towards in the null space at ``posture_gain``
-    (1/s); None for no posture term.
     """
     J = np.asarray(J, dtype=float)
     if J.ndim != 2 or not np.all(np.isfinite(J)):
@@ -144,35 +135,11 @@ def solve_joint_velocities(J, v_task, q, q_min, q_max, v_max, dt: float, *,
     v_task = _vector("v_task", v_task, m)
     q = _vector("q", q, n)
     lo, hi = joint_velocity_bounds(q, q_min, q_max, v_max, dt, limit_gain=limit_gain)
-    if q_posture is None:
-        posture = np.zeros(n)
-    else:
-        posture = posture_gain * (_vector("q_posture", q_posture, n) - q)
-
     qdot, scale, free, mu = _saturate_in_null_space(J, v_task, lo, hi, sigma_threshold,
                                                     damping_max)
-    if q_posture is not None and free.any():
-        # lower priority: the posture, projected onto the null space of the free joints' part of
-        # J, added as far as the bounds allow (0 of it always fits)
-        Jf = J[:, free]
-        exact_pinv, _ = dls_pinv(Jf, sigma_threshold=0.0)
-        null = np.zeros(n)
-        null[free] = posture[free] - exact_pinv @ (Jf @ posture[free])
-        beta = _largest_step(qdot, null, lo, hi)
-        qdot = qdot + beta * null
     qdot = np.clip(qdot, lo, hi)  # rounding only: qdot is inside already
     return IkSolution(qdot=qdot, task_scale=scale, saturated=~free, damping=mu,
                       task_residual=float(np.linalg.norm(J @ qdot - v_task)))
-
-
-def _largest_step(base: np.ndarray, step: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
-    """Largest t in [0, 1] with lo <= base + t step <= hi, for base inside the bounds."""
-    t = 1.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(step > 0.0, (hi - base) / step, np.inf)
-        down = np.where(step < 0.0, (lo - base) / step, np.inf)
-    t = min(t, float(np.min(up, initial=np.inf)), float(np.min(down, initial=np.inf)))
-    return max(t, 0.0)
 
 
 def _scaling_interval(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray

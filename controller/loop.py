@@ -8,7 +8,8 @@ Feature sources
 - :class:`DetectorSource`: a detector's (θ, λ) on every camera frame (the image for the vision
   methods, the gripper's range readings for ``rangefinder``), through
   :class:`controller.tracking.LineTracker` (alpha-beta filter, hold through short dropouts,
-  jump gate); the depth comes from the central rangefinder (:class:`DepthFromRange`).
+  jump gate); the depth comes from the gripper's rangefinders, the nearest of all the beams
+  that hit (:class:`DepthFromRange`).
 - :class:`PerturbedOracleSource`: the oracle's (θ, λ) with injected error (Gaussian noise,
   a constant bias, dropouts), through the same tracker and depth as a detector. It measures how
   much detection error the grasp tolerates.
@@ -27,6 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from conventions import NO_WIRE_LAMBDA_PX, NO_WIRE_THETA_DEG, WIRE_RADIUS_M
+
 from .arm import ArmModel
 from .grasp import Features, GraspController, GraspState
 from .tracking import LineTracker, TrackStatus
@@ -34,8 +37,6 @@ from .tracking import LineTracker, TrackStatus
 __all__ = ["EpisodeResult", "run_episode", "features_from_oracle", "DepthFromRange",
            "OracleSource", "DetectorSource", "PerturbedOracleSource", "REASONS"]
 
-WIRE_RADIUS_M = 0.008
-NO_WIRE_LAMBDA = 1000.0
 # A detected line steeper than this is taken for clutter: episodes start with the wire within
 # 35 degrees of the image's vertical and the servo only turns it towards 0.
 MAX_PLAUSIBLE_THETA_DEG = 60.0
@@ -131,7 +132,7 @@ class DetectorSource(_TrackedSource):
     def reset(self, seed: int, dt: float, env=None) -> None:
         super().reset(seed, dt, env)
         # vision methods disregard the robot's own gripper in view (the env's self mask)
-        self.ignore = getattr(env, "self_mask", None) if self._perm is None else None
+        self.ignore = env.self_mask if (self._perm is None and env is not None) else None
 
     def measure(self, obs: dict, info: dict) -> tuple[bool, float, float]:
         if self._perm is None:
@@ -139,7 +140,8 @@ class DetectorSource(_TrackedSource):
         else:
             d = self.detector.detect(obs["range"][self._perm].astype(float))
         if d.found and abs(d.theta_deg) > MAX_PLAUSIBLE_THETA_DEG:
-            return False, 0.0, NO_WIRE_LAMBDA  # the arm never meets the wire that steeply
+            # the arm never meets the wire that steeply
+            return False, NO_WIRE_THETA_DEG, NO_WIRE_LAMBDA_PX
         return bool(d.found), float(d.theta_deg), float(d.lambda_px)
 
 
@@ -167,7 +169,7 @@ class PerturbedOracleSource(_TrackedSource):
         noise = self.rng.normal(size=2)
         drop = self.rng.uniform() < self.dropout
         if not info["has_wire"] or drop:
-            return False, 0.0, NO_WIRE_LAMBDA
+            return False, NO_WIRE_THETA_DEG, NO_WIRE_LAMBDA_PX
         th = info["theta_deg"] + self.bias_theta_deg + self.sigma_theta_deg * noise[0]
         la = info["lambda_px"] + self.bias_lambda_px + self.sigma_lambda_px * noise[1]
         return True, float(th), float(la)
@@ -194,6 +196,9 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     """One episode: the oracle's features (``detector`` and ``source`` None), a detector's
     (``detector``: anything with ``detect(image)``), or any feature ``source``.
 
+    ``env`` is a ``wiregrasp/GroundWireGrasp-v0`` env (unwrapped); the loop reads only what its
+    docstring lists for a controller (observation, info, ``metadata["render_fps"]``,
+    ``action_from_velocity``, ``seated_depth_m``, ``self_mask``, ``range_names``).
     ``set_name`` fixes the episode's wire set (A or B; None: drawn from the seed).
     ``on_step(obs, info, step)`` is called on every control step before the action is applied
     (for videos); ``step`` is the recorded row.
@@ -244,7 +249,8 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
             break
     if on_step is not None:
         last = {"t": round(t, 3), "state": ctl.state.value, "found": False,
-                "theta_deg": 0.0, "lambda_px": NO_WIRE_LAMBDA, "depth_m": float("nan"),
+                "theta_deg": NO_WIRE_THETA_DEG, "lambda_px": NO_WIRE_LAMBDA_PX,
+                "depth_m": float("nan"),
                 "true_theta_deg": info["theta_deg"], "true_lambda_px": info["lambda_px"],
                 "true_depth_m": info["depth_m"], "has_wire": info["has_wire"],
                 "success": bool(info.get("success"))}

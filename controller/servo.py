@@ -8,8 +8,8 @@ Camera frame (the maths frame): x right, y down, z forward (OpenCV / ViSP). A Mu
 looks along its -z with y up; the caller converts (a rotation of pi about x).
 
 Pinhole, no distortion, ``fx = fy = f`` in pixels, principal point at the image centre
-``(cu, cv) = ((W - 1) / 2, (H - 1) / 2)`` (CONVENTIONS §1). Defaults W = 320, H = 240,
-fovy = 60 degrees, so ``f = (H / 2) / tan(fovy / 2) = 207.846`` px (MuJoCo's definition).
+``(cu, cv) = ((W - 1) / 2, (H - 1) / 2)`` (``conventions.Intrinsics``; the hand-eye camera:
+W = 320, H = 240, fovy = 60 degrees, so ``f = (H / 2) / tan(fovy / 2) = 207.846`` px).
 Normalised coordinates: ``x = (u - cu) / f``, ``y = (v - cv) / f``.
 
 Twist: ``v_camera = (v_x, v_y, v_z, w_x, w_y, w_z)``, the velocity of the camera frame expressed
@@ -20,7 +20,8 @@ Image line, two forms
 ---------------------
 * ViSP ``vpFeatureLine`` normal form, in normalised coordinates:
   ``x cos(th_v) + y sin(th_v) = rho``.
-* The project's form (CONVENTIONS §1): θ (degrees, in (-90, 90)), the angle of the line from the
+* The project's form (docs/CONVENTIONS.md §1): θ (degrees, in (-90, 90)), the angle of the line
+  from the
   image's vertical midline, positive clockwise as displayed, ``θ = atan2(-du, dv)`` for a
   direction with ``dv > 0``; λ (px) ``= cu - u*``, u* the column where the line crosses ``v = cv``.
 
@@ -73,7 +74,8 @@ and for the frontal wire (tau = 0)::
 
 Approach feature
 ----------------
-``depth_m`` throughout is CONVENTIONS §3's: the distance from the camera centre to the wire's
+``depth_m`` throughout is docs/CONVENTIONS.md §3's: the distance from the camera centre to the
+wire's
 axis. A line's distance to a point does not change when the frame rotates about that point, so::
 
     L_d = [ -n^T, 0, 0, 0 ]
@@ -82,19 +84,16 @@ with n the unit vector from the camera centre to the nearest point of the wire's
 frontal wire ``n = (rho cos θ, rho sin θ, 1) / sqrt(1 + rho^2)``, so ``d = Z0 sqrt(1 + rho^2)`` and
 at alignment (λ = 0) ``L_d = [0, 0, -1, 0, 0, 0]``: ``dd/dt = -v_z``.
 
-Depth source: the rangefinder, once the wire crosses its beam (λ near 0); the apparent width
-``d ≈ f D / w`` (``depth_from_width``) is a coarse fallback (one pixel of width error is 4 to 9
-per cent of the distance at 0.12 to 0.3 m for a 16 mm wire) that is good enough for the
-interaction matrix, which tolerates tens of per cent of depth error, not for the final seating.
+The depth comes from the gripper's rangefinders (``controller.loop.DepthFromRange``) or the
+oracle; while it is unknown the controller puts a nominal depth into the matrix, which
+tolerates tens of per cent of depth error.
 
-IBVS law
---------
-``v_camera = -pinv(L) K (s - s*)`` with ``s = (λ px, θ rad, d m)``, ``s* = (0, 0, d*)``; K a
-scalar or per-feature gain. With L of full row rank the result does not depend on the units of the
-rows (each feature error decays as ``exp(-K t)``), so none are rescaled. Optional: damping (the
-rows are normalised first so that the damping is unit-free), a weighted minimum-norm twist (a
-weight of ``inf`` locks an axis, e.g. ``w_x, w_y`` to keep the camera's tilt), and saturation that
-scales the whole twist uniformly, so the direction of the feature motion is kept.
+Use
+---
+:class:`WireServoTask` gives the error ``s - s*`` with ``s = (λ px, θ rad, d m)`` and
+``s* = (0, 0, d*)``, and its interaction matrix; ``controller.grasp`` multiplies the matrix by
+the camera's frame Jacobian and solves for joint velocities within the joint limits
+(``controller.ik``).
 """
 
 from __future__ import annotations
@@ -105,32 +104,14 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
-    "DEFAULT_F_PX",
-    "FOVY_DEG",
-    "HEIGHT",
-    "NO_WIRE_LAMBDA_PX",
-    "WIDTH",
-    "WIRE_DIAMETER_M",
     "WireServoTask",
-    "depth_from_width",
     "distance_interaction_row",
-    "focal_length_px",
     "foot_depth_from_distance",
-    "ibvs_twist",
     "line_interaction_matrix",
     "line_plane",
     "line_to_rho_theta",
-    "principal_point",
     "rho_theta_interaction_matrix",
-    "rho_theta_to_line",
-    "saturate_twist",
 ]
-
-WIDTH = 320
-HEIGHT = 240
-FOVY_DEG = 60.0
-WIRE_DIAMETER_M = 0.016
-NO_WIRE_LAMBDA_PX = 1000.0
 
 
 def _finite(name: str, value, *, positive: bool = False) -> float:
@@ -158,23 +139,6 @@ def _array(name: str, value, shape: tuple[int | None, ...]) -> np.ndarray:
     return a
 
 
-def focal_length_px(fovy_deg: float = FOVY_DEG, height: int = HEIGHT) -> float:
-    """Focal length in px of a camera with vertical field of view ``fovy_deg`` (MuJoCo's)."""
-    fovy = _finite("fovy_deg", fovy_deg, positive=True)
-    if fovy >= 180.0:
-        raise ValueError(f"fovy_deg must be < 180, got {fovy}")
-    return (_finite("height", height, positive=True) / 2.0) / math.tan(math.radians(fovy) / 2.0)
-
-
-DEFAULT_F_PX = focal_length_px()  # 207.846 px: 240 rows, fovy 60 degrees
-
-
-def principal_point(width: int = WIDTH, height: int = HEIGHT) -> tuple[float, float]:
-    """``(cu, cv) = ((W - 1) / 2, (H - 1) / 2)``, the image centre (CONVENTIONS §1)."""
-    return ((_finite("width", width, positive=True) - 1.0) / 2.0,
-            (_finite("height", height, positive=True) - 1.0) / 2.0)
-
-
 def line_to_rho_theta(theta_deg, lambda_px, f: float):
     """(θ deg, λ px) -> ViSP (rho, th_v rad): ``th_v = radians(θ)``, ``rho = -λ cos(θ) / f``.
 
@@ -186,26 +150,6 @@ def line_to_rho_theta(theta_deg, lambda_px, f: float):
     if th.ndim == 0 and rho.ndim == 0:
         return float(rho), float(th)
     return rho, th
-
-
-def rho_theta_to_line(rho, theta_v, f: float):
-    """ViSP (rho, th_v rad) -> (θ deg in [-90, 90), λ px); the inverse of ``line_to_rho_theta``.
-
-    th_v is first brought into [-pi/2, pi/2), negating rho for each half turn (the same line).
-    A horizontal line (θ = -90) has no λ: it comes back huge (of order f rho / 1e-16).
-    """
-    f = _finite("f", f, positive=True)
-    rho = np.asarray(rho, dtype=float)
-    th = np.asarray(theta_v, dtype=float)
-    k = np.floor((th + np.pi / 2.0) / np.pi)
-    th = th - k * np.pi
-    rho = np.where(np.mod(k, 2.0) == 1.0, -rho, rho)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = -f * rho / np.cos(th)
-    theta_deg = np.degrees(th)
-    if theta_deg.ndim == 0 and lam.ndim == 0:
-        return float(theta_deg), float(lam)
-    return theta_deg, lam
 
 
 def rho_theta_interaction_matrix(rho: float, theta_v: float, plane) -> np.ndarray:
@@ -270,7 +214,7 @@ def line_interaction_matrix(theta_deg: float, lambda_px: float, depth_m: float, 
 
     λ in px, θ in **radians** (so dθ/dt in rad/s); columns ``(v_x, v_y, v_z, w_x, w_y, w_z)``
     of the camera twist in the camera frame. ``depth_m``: distance from the camera centre to the
-    wire's axis (CONVENTIONS §3). ``tilt``: ``Z0 d(1/Z)/dt`` along the image line's downward
+    wire's axis (docs/CONVENTIONS.md §3). ``tilt``: ``Z0 d(1/Z)/dt`` along the image line's downward
     direction in normalised units; 0 for a wire parallel to the image plane (the assumption when
     the wire is seen frontally). Valid for θ in (-90, 90).
     """
@@ -300,86 +244,18 @@ def distance_interaction_row(theta_deg: float, lambda_px: float, f: float, *,
     return np.concatenate([-n, np.zeros(3)])
 
 
-def depth_from_width(width_px: float, f: float, diameter_m: float = WIRE_DIAMETER_M) -> float:
-    """Distance to the wire from its apparent width measured across the line: ``f D / w``.
-
-    A width measured along an image row is ``w / cos θ``; multiply it by ``cos θ`` first.
-    """
-    return (_finite("f", f, positive=True) * _finite("diameter_m", diameter_m, positive=True)
-            / _finite("width_px", width_px, positive=True))
-
-
-def saturate_twist(v_camera, max_linear_mps: float | None = None,
-                   max_angular_rps: float | None = None) -> np.ndarray:
-    """Scale the whole twist by one factor so that |v| <= max_linear and |w| <= max_angular."""
-    v = _array("v_camera", v_camera, (6,))
-    scale = 1.0
-    for name, limit, part in (("max_linear_mps", max_linear_mps, v[:3]),
-                              ("max_angular_rps", max_angular_rps, v[3:])):
-        if limit is None:
-            continue
-        limit = _finite(name, limit, positive=True)
-        norm = float(np.linalg.norm(part))
-        if norm > limit:
-            scale = min(scale, limit / norm)
-    return v * scale
-
-
-def ibvs_twist(error, jacobian, gain=1.0, *, damping: float = 0.0, twist_weights=None,
-               max_linear_mps: float | None = 0.15,
-               max_angular_rps: float | None = 1.0) -> np.ndarray:
-    """Camera twist ``-pinv(L) K e`` (6,), saturated.
-
-    error: (m,) ``s - s*``; jacobian: (m, 6) interaction matrix L; gain: scalar or (m,) K in 1/s.
-    damping: ``mu`` of ``L^T (L L^T + mu^2 I)^-1`` on the row-normalised L (0: plain pinv).
-    twist_weights: (6,) positive weights of the minimum-norm twist (``min v^T W v``); ``inf``
-    locks that axis. The saturation scales the twist uniformly (``saturate_twist``).
-    """
-    L = _array("jacobian", jacobian, (None, 6))
-    m = L.shape[0]
-    e = _array("error", error, (m,))
-    if np.ndim(gain) == 0:
-        k = np.full(m, _finite("gain", gain))
-    else:
-        k = _array("gain", gain, (m,))
-    if np.any(k < 0.0):
-        raise ValueError(f"gain must be >= 0, got {gain!r}")
-    mu = _finite("damping", damping)
-    if mu < 0.0:
-        raise ValueError(f"damping must be >= 0, got {mu}")
-    if twist_weights is None:
-        col = np.ones(6)
-    else:
-        w = np.asarray(twist_weights, dtype=float)
-        if w.shape != (6,) or np.any(np.isnan(w)) or np.any(w <= 0.0):
-            raise ValueError("twist_weights must be 6 weights > 0 (inf locks an axis), "
-                             f"got {twist_weights!r}")
-        col = 1.0 / np.sqrt(w)
-    Lw = L * col
-    norms = np.linalg.norm(Lw, axis=1)
-    if np.any(norms < 1e-12):
-        raise ValueError("a row of the interaction matrix is zero on the free axes: that feature "
-                         "cannot be driven; unlock more axes (twist_weights) or drop the feature")
-    Ln = Lw / norms[:, None]
-    en = k * e / norms
-    if mu > 0.0:
-        u = Ln.T @ np.linalg.solve(Ln @ Ln.T + mu * mu * np.eye(m), en)
-    else:
-        u = np.linalg.pinv(Ln, rcond=1e-10) @ en
-    return saturate_twist(-col * u, max_linear_mps, max_angular_rps)
-
-
 @dataclass(frozen=True)
 class WireServoTask:
     """The servo task on ``s = (λ px, θ rad, d m)`` with ``s* = (0, 0, depth_target_m)``.
 
     ``error()`` and ``jacobian()`` take the features as the detector and the depth source give
-    them (θ in degrees); slice ``[:2]`` of both for alignment without approach. Feed both to
-    ``ibvs_twist``. ``tilt`` is the assumed tilt of the wire (0: parallel to the image plane).
+    them (θ in degrees); slice ``[:2]`` of both for alignment without approach. ``f`` is the
+    camera's focal length in px; ``tilt`` the assumed tilt of the wire (0: parallel to the
+    image plane).
     """
 
     depth_target_m: float
-    f: float = DEFAULT_F_PX
+    f: float
     tilt: float = 0.0
 
     def __post_init__(self) -> None:

@@ -9,7 +9,8 @@ runs off to infinity.
 
 Angles
 ------
-θ is in (-90, 90) degrees (CONVENTIONS §1) and the wire's direction is θ modulo 180: 89° and -89°
+θ is in (-90, 90) degrees (docs/CONVENTIONS.md §1) and the wire's direction is θ modulo 180: 89°
+and -89°
 are 2° apart. Innovations in θ are wrapped into [-90, 90); a half turn of θ is the same line with
 r negated, so when the wrap crosses ±90 the measured r is negated before it is compared, and the
 estimate is kept in [-90, 90) the same way. λ is reported from the state as ``-r / cos θ``.
@@ -23,7 +24,8 @@ Per frame
 * no detection (``found`` false, or the sentinel λ = 1000) or a measurement outside the gate
   (``rejected``): the estimate is held, status ``HELD`` with ``age_frames`` frames (``age_s``)
   since the last accepted one, for up to ``max_hold_frames`` frames;
-* after that the track times out: ``LOST``, θ = 0 and λ = 1000 (CONVENTIONS §1's no-wire values),
+* after that the track times out: ``LOST``, θ = 0 and λ = 1000 (docs/CONVENTIONS.md §1's no-wire
+  values),
   age still counting;
   the next detection starts a new track without a gate (this is also how a real jump of the wire,
   after a re-detection elsewhere, is accepted in the end).
@@ -38,9 +40,10 @@ import enum
 import math
 from dataclasses import dataclass
 
+from conventions import NO_WIRE_LAMBDA_PX, NO_WIRE_THETA_DEG
+
 __all__ = ["LineTracker", "TrackEstimate", "TrackStatus", "wrap_half_turn_deg"]
 
-NO_WIRE_LAMBDA_PX = 1000.0
 _LAMBDA_CAP_PX = 1e9  # |λ| reported at most, for a line (nearly) horizontal
 
 
@@ -97,6 +100,13 @@ class LineTracker:
     dt: frame period in s (20 Hz camera: 0.05). alpha in (0, 1], beta in (0, 2): position and
     rate gains (stable for 0 < beta < 4 - 2 alpha). gate_deg, gate_px: the largest accepted
     innovation in θ and in r = -λ cos θ. max_hold_frames: frames held before LOST.
+
+    Defaults: alpha 0.5 averages a detector's frame-to-frame noise over about two frames and
+    still follows the servo's motion; beta 0.1 lets the rates build up slowly (the arm moves
+    smoothly); the gate of 12 degrees and 40 px is wider than the largest motion of the line
+    between two frames at the servo's speeds (a few degrees, some 20 px) and narrower than the
+    distance to the clutter a detector mistakes for the wire; 10 frames (0.5 s) of hold bridge
+    a short dropout without servoing on a stale line for long.
     """
 
     def __init__(self, dt: float = 0.05, *, alpha: float = 0.5, beta: float = 0.1,
@@ -202,7 +212,8 @@ class LineTracker:
 
     def _output(self, status: TrackStatus, *, rejected: bool) -> TrackEstimate:
         if status is TrackStatus.LOST:
-            return TrackEstimate(status, 0.0, NO_WIRE_LAMBDA_PX, 0.0, 0.0, 0.0, self._age,
+            return TrackEstimate(status, NO_WIRE_THETA_DEG, NO_WIRE_LAMBDA_PX, 0.0, 0.0, 0.0,
+                                 self._age,
                                  self._age * self.dt, rejected)
         theta, r = self._theta, self._r
         if status is TrackStatus.HELD and self.predict_during_hold:

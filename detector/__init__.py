@@ -17,7 +17,7 @@ from .baselines import (
     train_hog_svm,
 )
 from .bench import run_bench
-from .core import NO_WIRE_LAMBDA, Detection, Detector, Params, default_model_path, load
+from .core import Detection, Detector, Params, bundled_model_path, load
 from .features import patch_features
 from .filter import adaptive_c, homomorphic
 from .lbp import lbp
@@ -32,9 +32,8 @@ __all__ = [
     "Detection",
     "Detector",
     "Params",
-    "NO_WIRE_LAMBDA",
     "load",
-    "default_model_path",
+    "bundled_model_path",
     "lbp",
     "homomorphic",
     "adaptive_c",

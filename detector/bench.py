@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from ._validate import as_gray_uint8
+from ._validate import DetectorError, as_gray_uint8
 from .features import L_LEVELS
 from .patches import grid_boxes
 
@@ -78,8 +78,6 @@ def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int =
     rng = np.random.default_rng(rng)
     imgs = [as_gray_uint8(f[0] if isinstance(f, tuple | list) else f) for f in frames]
     if not imgs:
-        from ._validate import DetectorError
-
         raise DetectorError("run_bench needs at least one frame")
     seeds = rng.integers(2**31 - 1, size=len(imgs))
     old_threads = cv2.getNumThreads()

@@ -12,6 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+import assets
+from conventions import NO_WIRE_LAMBDA_PX, NO_WIRE_THETA_DEG
+
 from . import filter as _filter
 from ._validate import DetectorError, as_gray_uint8, check_choice, check_int
 from .features import n_features, patch_features
@@ -22,17 +25,17 @@ from .patches import box_centres_uv, grid_boxes, points_on_mask
 from .svm import RBFDecision
 
 __all__ = [
-    "Detection", "Params", "Detector", "load", "default_model_path", "detection_from_centres",
-    "NO_WIRE_LAMBDA",
+    "Detection", "Params", "Detector", "load", "bundled_model_path", "detection_from_centres",
 ]
 
-NO_WIRE_LAMBDA = 1000.0
-DEFAULT_MODEL_NAME = "ahsl_default.npz"
+#: The file name of each trained method's bundled model in ``assets/models``.
+BUNDLED_MODELS = {"ahsl": "ahsl_default.npz", "hog-svm": "hogsvm_default.npz"}
 
 
-def default_model_path() -> Path:
-    """The bundled model: ``assets/models/ahsl_default.npz`` beside the package."""
-    return Path(__file__).resolve().parent.parent / "assets" / "models" / DEFAULT_MODEL_NAME
+def bundled_model_path(method: str = "ahsl") -> Path:
+    """The model bundled with the package for a trained ``method`` (``assets/models``)."""
+    check_choice("method", method, tuple(BUNDLED_MODELS))
+    return assets.path(f"{assets.MODELS}/{BUNDLED_MODELS[method]}")
 
 
 @dataclass(frozen=True)
@@ -41,7 +44,9 @@ class Params:
 
     ``min_positives`` / ``min_inliers``: a frame with fewer positive patches, or fewer RANSAC
     inliers, is "no wire" (chosen on training frames by :func:`detector.choose_thresholds`).
-    ``ransac_iterations`` None means eq. 17 (k = 11); the paper used 15.
+    ``ransac_iterations`` None means eq. 17, adaptive: k = 11 for the paper's ε = 0.5, more
+    when the consensus found holds a smaller share, up to ``detector.line.MAX_ITERATIONS``
+    (400); a number fixes k (the paper used 15).
     """
 
     filter: str = "adaptive"
@@ -85,8 +90,8 @@ class Detection:
     """
 
     found: bool
-    theta_deg: float = 0.0
-    lambda_px: float = NO_WIRE_LAMBDA
+    theta_deg: float = NO_WIRE_THETA_DEG
+    lambda_px: float = NO_WIRE_LAMBDA_PX
     n_patches: int = 0
     n_positives: int = 0
     n_inliers: int = 0
@@ -96,7 +101,7 @@ class Detection:
     c: float = float("nan")
 
     def as_dict(self) -> dict:
-        """The JSON face: found, theta_deg, lambda_px (CONVENTIONS §4 `detect`)."""
+        """The JSON face: found, theta_deg, lambda_px (docs/CONVENTIONS.md §4 `detect`)."""
         return {
             "found": bool(self.found),
             "theta_deg": float(self.theta_deg),
@@ -235,11 +240,11 @@ class Detector:
 def load(path=None) -> Detector:
     """Load a detector; ``None`` loads the bundled ``assets/models/ahsl_default.npz``."""
     if path is None:
-        path = default_model_path()
+        path = bundled_model_path("ahsl")
         if not path.is_file():
             raise DetectorError(
-                f"the bundled model {path} is missing; build it with `wiregrasp train --data "
-                "DIR_A DIR_B --out assets/models/ahsl_default.npz` or pass a model path"
+                f"the bundled model {path} is missing; reinstall wiregrasp, or build it with "
+                "`make model` in a checkout, or pass a model path"
             )
     arrays, meta = load_model_file(path)
     try:

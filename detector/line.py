@@ -13,7 +13,7 @@ this. Each batch of hypotheses is scored at once (vectorised). The winner is ref
 least squares (principal axis of the inliers), inliers recomputed against the refined line and
 the fit repeated once.
 
-θ and λ follow CONVENTIONS §1: for the line direction (du, dv) with dv > 0,
+θ and λ follow docs/CONVENTIONS.md §1: for the line direction (du, dv) with dv > 0,
 θ = atan2(−du, dv) in degrees and λ = cu − u* with u* the column where the line crosses
 v = cv, (cu, cv) = ((W − 1)/2, (H − 1)/2). A line with |θ| ≥ ``max_abs_theta_deg`` (default 89°,
 nearly horizontal: λ is then ill-defined) is reported as no wire.
@@ -25,6 +25,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from conventions import line_from_theta_lambda as _line_from_theta_lambda
+from conventions import theta_lambda
 
 __all__ = [
     "ransac_iterations",
@@ -192,7 +195,8 @@ def centre_edge_pair(
     direction = direction / np.hypot(*direction)
     if direction[1] < 0:
         direction = -direction
-    # the mid-line: halfway between the two lines, measured at fit's centroid
+    # the mid-line: halfway between the two lines (their offset measured normal to the
+    # mid-line's direction, from fit's point to g's)
     sep = float((g.point - fit.point) @ np.array([-direction[1], direction[0]]))
     point = fit.point + 0.5 * sep * np.array([-direction[1], direction[0]])
     inliers = fit.inliers.copy()
@@ -203,20 +207,14 @@ def centre_edge_pair(
 def theta_lambda_from_line(
     point, direction, shape: tuple[int, int], max_abs_theta_deg: float = MAX_ABS_THETA_DEG
 ) -> tuple[float, float] | None:
-    """(θ°, λ px) of the line through ``point`` (u, v) along ``direction`` (du, dv).
-
-    ``None`` when the line is (nearly) horizontal, |θ| ≥ ``max_abs_theta_deg``.
-    """
-    du, dv = float(direction[0]), float(direction[1])
-    if dv < 0 or (dv == 0 and du > 0):
-        du, dv = -du, -dv
-    theta = math.degrees(math.atan2(-du, dv))
-    if not abs(theta) < max_abs_theta_deg or dv <= 0:
-        return None
+    """(θ°, λ px) of the line through ``point`` (u, v) along ``direction`` (du, dv)
+    (``conventions.theta_lambda``); ``None`` when the line is (nearly) horizontal,
+    |θ| ≥ ``max_abs_theta_deg``."""
     h, w = shape
-    cu, cv = (w - 1) / 2.0, (h - 1) / 2.0
-    u_star = float(point[0]) + du / dv * (cv - float(point[1]))
-    return theta, cu - u_star
+    theta, lam = theta_lambda(point, direction, w, h)
+    if not abs(theta) < max_abs_theta_deg:  # nan too
+        return None
+    return theta, lam
 
 
 def line_from_theta_lambda(
@@ -224,10 +222,7 @@ def line_from_theta_lambda(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(point (u, v), unit direction (du, dv) with dv > 0) of the line with θ, λ."""
     h, w = shape
-    cu, cv = (w - 1) / 2.0, (h - 1) / 2.0
-    t = math.radians(theta_deg)
-    direction = np.array([-math.sin(t), math.cos(t)])
-    return np.array([cu - lambda_px, cv]), direction
+    return _line_from_theta_lambda(theta_deg, lambda_px, w, h)
 
 
 def line_endpoints(point, direction, shape: tuple[int, int]) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Correctness and accuracy per CONVENTIONS §1 (paper §3.2, eq. 18)."""
+"""Correctness and accuracy per docs/CONVENTIONS.md §1 (paper §3.2, eq. 18)."""
 
 from __future__ import annotations
 
@@ -7,19 +7,27 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["THETA_TOL_DEG", "LAMBDA_TOL_PX", "is_correct", "evaluate"]
+__all__ = ["THETA_TOL_DEG", "LAMBDA_TOL_PX", "theta_error_deg", "is_correct", "evaluate"]
 
 THETA_TOL_DEG = 3.0
 LAMBDA_TOL_PX = 5.0
 
 
+def theta_error_deg(theta_deg: float, true_theta_deg: float) -> float:
+    """|Δθ| modulo 180 degrees: a line's direction is θ modulo a half turn, so +89.5 and
+    -89.5 are 1 degree apart."""
+    d = abs(float(theta_deg) - float(true_theta_deg)) % 180.0
+    return min(d, 180.0 - d)
+
+
 def is_correct(found: bool, theta_deg: float, lambda_px: float, label: Mapping) -> bool:
-    """Correct: on a wire frame, found with |Δθ| ≤ 3° and |Δλ| ≤ 5 px; else not found."""
+    """Correct: on a wire frame, found with |Δθ| ≤ 3° (modulo 180°) and |Δλ| ≤ 5 px; on a
+    frame without a wire, not found."""
     if not int(label["has_wire"]):
         return not found
     return bool(
         found
-        and abs(float(theta_deg) - float(label["theta_deg"])) <= THETA_TOL_DEG
+        and theta_error_deg(theta_deg, label["theta_deg"]) <= THETA_TOL_DEG
         and abs(float(lambda_px) - float(label["lambda_px"])) <= LAMBDA_TOL_PX
     )
 
@@ -29,7 +37,7 @@ def evaluate(
 ) -> dict:
     """Run ``detect_fn(image) -> Detection`` over ``(image, label)`` pairs and score it.
 
-    ``label`` has CONVENTIONS §3 keys ``has_wire, theta_deg, lambda_px`` and optionally
+    ``label`` has docs/CONVENTIONS.md §3 keys ``has_wire, theta_deg, lambda_px`` and optionally
     ``light_bucket``. Returns a JSON-able dict: method, n, correct, accuracy, ms_per_frame
     (time inside ``detect_fn`` only), by_light_bucket {bucket: {n, correct, accuracy}},
     wire / no_wire {n, correct, accuracy}, misses (wire frames reported as no wire),
@@ -56,7 +64,7 @@ def evaluate(
         if has and not d.found:
             misses += 1
         elif has and d.found:
-            dtheta.append(abs(float(d.theta_deg) - float(label["theta_deg"])))
+            dtheta.append(theta_error_deg(d.theta_deg, label["theta_deg"]))
             dlambda.append(abs(float(d.lambda_px) - float(label["lambda_px"])))
             wrong += not ok
         elif d.found:

@@ -14,12 +14,12 @@ file in the same directory, then ``os.replace``).
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
+
+from conventions import atomic_path
 
 from ._validate import DetectorError
 
@@ -40,18 +40,8 @@ def save_model_file(path, arrays: dict, metadata: dict) -> Path:
     meta = {"format": FORMAT, "format_version": FORMAT_VERSION, **metadata}
     payload = {k: np.asarray(arrays[k], dtype=np.float64) for k in ARRAY_KEYS}
     payload["metadata"] = np.array(json.dumps(meta, sort_keys=True))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # a model file is for sharing, not mkstemp's 0600
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **payload)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **payload)
     return path
 
 

@@ -11,7 +11,7 @@ Estimator: a beam that reads a range r hits the wire's surface at o + r d; the w
 one radius further along the beam (the nearest surface point of a cylinder seen along d).  The
 hits of each row are averaged into one point of the axis; with points from both rows the 3-D
 axis is the line through them, and its projection through the camera's intrinsics gives θ and
-λ by CONVENTIONS §1.  Fewer than two rows with a hit (the wire outside the fan, or only an
+λ by docs/CONVENTIONS.md §1.  Fewer than two rows with a hit (the wire outside the fan, or only an
 obstacle in it) is "no wire".  Hits beyond ``max_range_m`` are ignored.  Resolution is set by
 the beam spacing: a 16 mm wire falls between beams as often as on one, which is the point of
 comparing it with vision.
@@ -26,6 +26,8 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
+
+from conventions import IMAGE_HEIGHT, IMAGE_WIDTH, WIRE_RADIUS_M
 
 from ._validate import DetectorError
 from .core import Detection
@@ -65,8 +67,9 @@ class RangefinderDetector:
 
     name = "rangefinder"
 
-    def __init__(self, geometry: RangefinderGeometry, f: float, width: int = 320,
-                 height: int = 240, wire_radius_m: float = 0.008, max_range_m: float = 1.0):
+    def __init__(self, geometry: RangefinderGeometry, f: float, width: int = IMAGE_WIDTH,
+                 height: int = IMAGE_HEIGHT, wire_radius_m: float = WIRE_RADIUS_M,
+                 max_range_m: float = 1.0):
         self.geometry = geometry
         self.f, self.width, self.height = float(f), int(width), int(height)
         self.wire_radius_m = float(wire_radius_m)

@@ -7,7 +7,8 @@
 - ``boxes``: (K, 2) int array of patch top-left (row, col), patch size m, anywhere in the image
   (e.g. from :func:`sample_boxes`);
 - ``labels``: (K,) in {+1 (wire), −1 (background)};
-- ``truth`` (optional): a mapping with ``has_wire, theta_deg, lambda_px`` (CONVENTIONS §3) for
+- ``truth`` (optional): a mapping with ``has_wire, theta_deg, lambda_px`` (docs/CONVENTIONS.md
+  §3) for
   the whole frame. Frames with truth are used after fitting to choose the no-wire thresholds
   (``min_positives``, ``min_inliers``) on their full-grid detections
   (:func:`choose_thresholds`); with no truth at all the defaults of :class:`Params` stay.

@@ -6,7 +6,7 @@ sensor model.  Nothing random happens outside :func:`sample_frame`; the scene on
 config.  :func:`frame_rng` gives frame i of a set its own generator, from (seed, set, i) alone, so
 any number of workers and any resume give the same frames.
 
-Ranges (issue 2, CONVENTIONS §2):
+Ranges (issue 2, docs/CONVENTIONS.md §2):
 - sun elevation 5 to 90 degrees, any azimuth; in about one frame in five the sun is placed near the
   camera's view direction (backlight and glare into the lens);
 - cloud cover from clear (harsh sun) to overcast (dim, flat light), colour temperature 2800 to
@@ -239,8 +239,10 @@ def sample_frame(
 def light_bucket(cfg: FrameConfig, sun_angle_to_view_deg: float) -> str:
     """A coarse lighting class for accuracy breakdowns.
 
-    backlight: the sun within 40 degrees of the view direction; overcast: cloud cover above 0.6;
-    low_sun: elevation under 20 degrees; harsh: clear sky with a strong sun; otherwise normal.
+    backlight: the sun within 40 degrees of the view direction and the cloud cover under 0.8
+    (a sun behind thick cloud does not backlight); overcast: cloud cover above 0.6; low_sun:
+    elevation under 20 degrees; harsh: a sun intensity above 0.85; otherwise normal. The
+    first that applies, in this order.
     """
     if sun_angle_to_view_deg < 40.0 and cfg.cloud_cover < 0.8:
         return "backlight"

@@ -8,21 +8,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from conventions import line_from_theta_lambda
+
 from .dataset import write_png
 
 __all__ = ["draw_line", "annotate", "contact_sheet"]
 
 
 def draw_line(img: np.ndarray, theta_deg: float, lambda_px: float, colour, thickness=1) -> None:
-    """Draw the image line (θ, λ) of CONVENTIONS §1 across ``img`` in place."""
+    """Draw the image line (θ, λ) of docs/CONVENTIONS.md §1 across ``img`` in place."""
     h, w = img.shape[:2]
-    cu, cv = (w - 1) / 2, (h - 1) / 2
-    t = np.radians(theta_deg)
-    du, dv = -np.sin(t), np.cos(t)  # θ = atan2(-du, dv)
-    u0 = cu - lambda_px
+    (u0, v0), (du, dv) = line_from_theta_lambda(theta_deg, lambda_px, w, h)
     s = 2.0 * (h + w)
-    p0 = (int(round(u0 - s * du)), int(round(cv - s * dv)))
-    p1 = (int(round(u0 + s * du)), int(round(cv + s * dv)))
+    p0 = (int(round(u0 - s * du)), int(round(v0 - s * dv)))
+    p1 = (int(round(u0 + s * du)), int(round(v0 + s * dv)))
     cv2.line(img, p0, p1, colour, thickness, cv2.LINE_AA)
 
 

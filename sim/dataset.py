@@ -1,4 +1,5 @@
-"""Labelled data sets on disk (CONVENTIONS §3): writing, resuming, reading, training patches.
+"""Labelled data sets on disk (docs/CONVENTIONS.md §3): writing, resuming, reading, training
+patches.
 
 Layout::
 
@@ -17,9 +18,8 @@ without losing or duplicating a frame.
 from __future__ import annotations
 
 import csv
+import io
 import json
-import os
-import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,13 +27,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from conventions import atomic_write_bytes
+
 __all__ = [
     "GENERATOR_VERSION",
     "LEADING_COLUMNS",
     "DatasetError",
     "Dataset",
     "open_dataset",
-    "atomic_write_bytes",
     "write_png",
     "training_patches",
     "patch_labels",
@@ -46,25 +47,8 @@ LEADING_COLUMNS = (
 )
 
 
-_UMASK = os.umask(0)
-os.umask(_UMASK)
-
-
 class DatasetError(ValueError):
     """A data set is missing, incomplete, corrupt or not the one asked for."""
-
-
-def atomic_write_bytes(path: Path, payload: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp's 0600 would make a shared data set private
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(payload)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def encode_png(image: np.ndarray, name: str = "image") -> bytes:
@@ -84,9 +68,7 @@ def write_labels_csv(path: Path, rows: list[dict]) -> None:
     columns = list(LEADING_COLUMNS)
     for r in rows:
         columns += [k for k in r if k not in columns]
-    from io import StringIO
-
-    buf = StringIO()
+    buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
     w.writeheader()
     for r in rows:

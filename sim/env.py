@@ -17,7 +17,7 @@ episode in ten the wire starts out of view, 42 to 47 degrees to the side of the 
 - Observation (Dict): ``image`` (240, 320, 3) uint8, as the camera saw it; ``qpos`` and ``qvel``
   of the actuated joints (velocities clipped to 3 x their limits); ``range`` the gripper's
   rangefinders (m, -1 where nothing is hit, clipped at 50 m).
-- ``info``: the oracle's ``theta_deg``, ``lambda_px`` and ``has_wire`` (CONVENTIONS §1),
+- ``info``: the oracle's ``theta_deg``, ``lambda_px`` and ``has_wire`` (docs/CONVENTIONS.md §1),
   ``depth_m``, ``width_px``, the reward terms, the grasp checks, ``set`` and the episode's
   randomised parameters (at reset).
 - ``reset(options={"set": "A"|"B", "images": False})``: ``set`` fixes the data set's conditions;
@@ -31,18 +31,32 @@ episode in ten the wire starts out of view, 42 to 47 degrees to the side of the 
 - Terminates when the grasp holds (clamp closed on the wire, wire seated: its axis within 3 mm
   and 3 degrees of the groove's, contact on both jaws, for 0.5 s) or the arm touches an
   obstacle; truncates after 20 s of simulated time.
+
+What a controller may read
+--------------------------
+The observation, ``info``, ``metadata["render_fps"]`` (the control rate), the action space,
+:meth:`GroundWireGraspEnv.action_from_velocity`, and these read-only attributes of the robot
+(fixed for the env's life; ``controller.loop`` reads nothing else):
+
+- ``seated_depth_m``: the distance d* from the camera to the axis of a wire seated in the
+  groove (the gripper is rigid on the camera);
+- ``range_names``: the names of the readings in ``obs["range"]``, in order (the robot model's
+  rangefinder names);
+- ``self_mask``: (H, W) bool, the pixels of the robot's own gripper in view at the start of
+  the episode (clamp open), grown by 2 px.
 """
 
 from __future__ import annotations
 
+import cv2
 import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
 
 from .config import SETS, GenerationOptions
-from .frames import MIN_VISIBLE_PX, FrameMaker
-from .labels import NO_WIRE_LAMBDA, wire_line_label
+from .frames import FrameMaker
+from .labels import oracle_label, wire_line_label
 from .scene import ARM_PREFIX, WIRE_HEIGHT_M
 
 __all__ = ["GroundWireGraspEnv", "CONTROL_HZ", "PHYSICS_HZ", "EPISODE_S"]
@@ -55,6 +69,11 @@ START_CLEARANCE_M = 0.02  # start poses with the arm nearer the wire than this a
 SEAT_TOL_M = 0.003
 SEAT_TOL_DEG = 3.0
 SUCCESS_BONUS = 10.0
+# Reward scales: each term is about -1 at the far end of what an episode meets.
+REWARD_LAMBDA_PX = 160.0  # half the image width: the wire at the image's edge
+REWARD_THETA_DEG = 90.0  # the wire across the image
+REWARD_DEPTH_M = 0.3  # the farthest start is 300 mm below the wire
+REWARD_NO_WIRE = -2.0  # out of view: as bad as λ and θ both at the end of their scales
 # The start posture: elbow folded more than in the `home` keyframe, so that a wire up to 300 mm
 # above the camera is within reach, and the gripper 0.16 m out from the base's yaw axis, so
 # that the base yaw moves the camera sideways (with the gripper over the yaw axis, base yaw and
@@ -180,15 +199,8 @@ class GroundWireGraspEnv(gym.Env):
         point, direction = sc.wire_axis_world()
         lab = wire_line_label(T, point, direction, sc.wire_radius_m, sc.intrinsics)
         visible = int(np.isin(seg, sc.wire_geom_ids).sum())
-        has = bool(lab.in_front and visible >= MIN_VISIBLE_PX and abs(lab.theta_deg) < 90)
-        return {
-            "has_wire": int(has),
-            "theta_deg": float(lab.theta_deg) if has else 0.0,
-            "lambda_px": float(lab.lambda_px) if has else NO_WIRE_LAMBDA,
-            "depth_m": float(lab.depth_m),
-            "width_px": float(lab.width_px) if has else 0.0,
-            "visible_wire_px": visible,
-        }
+        wire = oracle_label(lab, visible)
+        return {**wire, "depth_m": float(lab.depth_m), "visible_wire_px": visible}
 
     def _arm_wire_clearance(self) -> float:
         """The smallest distance between the arm's collision geoms and the wire (m)."""
@@ -230,8 +242,6 @@ class GroundWireGraspEnv(gym.Env):
         """(H, W) bool: where the robot's own gripper is in view (the clamp open), grown by
         2 px.  The gripper is rigid on the camera, so this holds for the whole episode but
         for the clamp lever while it closes; detectors may disregard these pixels."""
-        import cv2
-
         seg = self._seg
         own = np.isin(seg, np.fromiter(self._arm_geoms, dtype=np.int64))
         return cv2.dilate(own.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
@@ -314,10 +324,11 @@ class GroundWireGraspEnv(gym.Env):
         self._held = self._held + dt if grasping else 0.0
         success = self._held >= HOLD_S - 1e-9
         if oracle["has_wire"]:
-            align = -abs(oracle["lambda_px"]) / 160.0 - abs(oracle["theta_deg"]) / 90.0
+            align = (-abs(oracle["lambda_px"]) / REWARD_LAMBDA_PX
+                     - abs(oracle["theta_deg"]) / REWARD_THETA_DEG)
         else:
-            align = -2.0
-        approach = -abs(oracle["depth_m"] - self.seated_depth_m) / 0.3
+            align = REWARD_NO_WIRE
+        approach = -abs(oracle["depth_m"] - self.seated_depth_m) / REWARD_DEPTH_M
         terms = {"align": align, "approach": approach,
                  "success": SUCCESS_BONUS if success else 0.0}
         reward = float(sum(terms.values()))

@@ -3,7 +3,7 @@
 :class:`FrameMaker` owns a scene and its renderer: it applies the config, puts the camera where
 the config asks (by moving the arm's base with the arm in a randomised posture), renders colour
 and segmentation, composites the sky, applies the sensor model and computes the labels of
-CONVENTIONS §1 and §3 from the camera's pose and intrinsics and the wire's axis.
+docs/CONVENTIONS.md §1 and §3 from the camera's pose and intrinsics and the wire's axis.
 """
 
 from __future__ import annotations
@@ -16,14 +16,12 @@ import mujoco
 import numpy as np
 
 from .config import FrameConfig, GenerationOptions, light_bucket, sample_frame
-from .labels import NO_WIRE_LAMBDA, mujoco_to_cv, wire_line_label
+from .labels import mujoco_to_cv, oracle_label, wire_line_label
 from .render import FrameRenderer
 from .scene import WIRE_HEIGHT_M, SceneOptions, WireScene, color_temperature_rgb
 from .sensor import apply_sensor, pixel_rays, sky_image
 
-__all__ = ["Frame", "FrameMaker", "MIN_VISIBLE_PX", "camera_pose_for"]
-
-MIN_VISIBLE_PX = 200  # CONVENTIONS §1: a frame has a wire when >= 200 wire pixels are visible
+__all__ = ["Frame", "FrameMaker", "camera_pose_for"]
 
 
 @dataclass
@@ -241,13 +239,13 @@ class FrameMaker:
         lab = wire_line_label(T, point, direction, sc.wire_radius_m, sc.intrinsics)
         mask = np.isin(seg, sc.wire_geom_ids)
         visible = int(mask.sum())
-        has_wire = bool(lab.in_front and visible >= MIN_VISIBLE_PX and abs(lab.theta_deg) < 90)
+        wire = oracle_label(lab, visible)
         central, fan = sc.rangefinder_readings()
         labels = {
-            "has_wire": int(has_wire),
-            "theta_deg": round(lab.theta_deg, 4) if has_wire else 0.0,
-            "lambda_px": round(lab.lambda_px, 4) if has_wire else NO_WIRE_LAMBDA,
-            "wire_width_px": round(lab.width_px, 3) if has_wire else 0.0,
+            "has_wire": wire["has_wire"],
+            "theta_deg": round(wire["theta_deg"], 4),
+            "lambda_px": round(wire["lambda_px"], 4),
+            "wire_width_px": round(wire["width_px"], 3),
             "depth_m": round(lab.depth_m, 5),
             "visible_wire_px": visible,
             "light_bucket": light_bucket(cfg, sun_angle),

@@ -17,15 +17,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from conventions import Intrinsics, atomic_write_bytes
+
 from .config import GenerationOptions, frame_rng
-from .dataset import (
-    GENERATOR_VERSION,
-    DatasetError,
-    atomic_write_bytes,
-    encode_png,
-    write_labels_csv,
-    write_png,
-)
+from .dataset import GENERATOR_VERSION, DatasetError, encode_png, write_labels_csv, write_png
+from .distributed import ray_map
+from .frames import FrameMaker
+from .scene import DEFAULT_WIRE_VARIANTS, camera_fovy_deg, rangefinder_geometry
 
 __all__ = ["generate", "GenerateSummary", "manifest_for"]
 
@@ -54,9 +52,6 @@ class GenerateSummary:
 
 
 def manifest_for(set_name: str, seed: int, count: int, opts: GenerationOptions) -> dict:
-    from .labels import Intrinsics
-    from .scene import DEFAULT_WIRE_VARIANTS, camera_fovy_deg, rangefinder_geometry
-
     manifest = {
         "generator_version": GENERATOR_VERSION,
         "set": set_name,
@@ -87,8 +82,6 @@ _IDENTITY_KEYS = (
 
 def _init_worker(opts: GenerationOptions) -> None:
     global _maker
-    from .frames import FrameMaker
-
     _maker = FrameMaker(opts)
 
 
@@ -213,7 +206,6 @@ def generate(
         if ray_address is not None:
             if opts != GenerationOptions():
                 raise DatasetError("generation on Ray uses the default generation options")
-            from .distributed import ray_map
 
             def written(items):
                 for index, row, timings, png_image, png_mask in items:

@@ -1,6 +1,7 @@
 """Ground truth: the wire's image line (θ, λ), its apparent width and its depth.
 
-Everything here is plain geometry (CONVENTIONS §1).  Camera frames follow the vision convention:
+Everything here is plain geometry (docs/CONVENTIONS.md §1).  Camera frames follow the vision
+convention:
 x right, y down, z forward; a point X_c projects to u = cu + f x/z, v = cv + f y/z with
 (cu, cv) = ((W - 1) / 2, (H - 1) / 2).  MuJoCo's camera looks along its -z with y up; use
 :func:`mujoco_to_cv` to convert its orientation.
@@ -12,56 +13,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from conventions import NO_WIRE_LAMBDA_PX, NO_WIRE_THETA_DEG, R_MUJOCO_CV, Intrinsics, theta_lambda
+
 __all__ = [
-    "NO_WIRE_LAMBDA",
-    "Intrinsics",
+    "MIN_VISIBLE_PX",
     "LineLabel",
     "mujoco_to_cv",
     "image_line_of_axis",
     "theta_lambda_from_image_line",
     "wire_line_label",
+    "oracle_label",
 ]
 
-NO_WIRE_LAMBDA = 1000.0
-
-# Rotation from the CV camera frame to MuJoCo's camera frame (and back: it is its own inverse).
-_CV_FROM_MJ = np.diag([1.0, -1.0, -1.0])
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics with square pixels and the principal point at the image centre."""
-
-    width: int
-    height: int
-    fovy_deg: float
-
-    @property
-    def f(self) -> float:
-        return (self.height / 2) / np.tan(np.radians(self.fovy_deg) / 2)
-
-    @property
-    def cu(self) -> float:
-        return (self.width - 1) / 2
-
-    @property
-    def cv(self) -> float:
-        return (self.height - 1) / 2
-
-    @property
-    def K(self) -> np.ndarray:
-        return np.array([[self.f, 0, self.cu], [0, self.f, self.cv], [0, 0, 1.0]])
-
-    def as_dict(self) -> dict:
-        return {
-            "width": self.width,
-            "height": self.height,
-            "fovy_deg": self.fovy_deg,
-            "fx": self.f,
-            "fy": self.f,
-            "cx": self.cu,
-            "cy": self.cv,
-        }
+MIN_VISIBLE_PX = 200  # a frame has a wire when at least this many wire pixels are visible
 
 
 @dataclass(frozen=True)
@@ -75,7 +39,7 @@ class LineLabel:
 
 def mujoco_to_cv(xmat: np.ndarray) -> np.ndarray:
     """World-from-camera rotation in the CV convention from MuJoCo's ``cam_xmat`` (3x3)."""
-    return np.asarray(xmat, dtype=float).reshape(3, 3) @ _CV_FROM_MJ
+    return np.asarray(xmat, dtype=float).reshape(3, 3) @ R_MUJOCO_CV
 
 
 def image_line_of_axis(point_c: np.ndarray, direction_c: np.ndarray, K: np.ndarray) -> np.ndarray:
@@ -89,21 +53,18 @@ def image_line_of_axis(point_c: np.ndarray, direction_c: np.ndarray, K: np.ndarr
     return line / np.linalg.norm(line[:2])
 
 
-def theta_lambda_from_image_line(line: np.ndarray, cu: float, cv: float) -> tuple[float, float]:
-    """(θ in degrees, λ in px) of the pixel line (a, b, c) per CONVENTIONS §1.
+def theta_lambda_from_image_line(line: np.ndarray, intr: Intrinsics) -> tuple[float, float]:
+    """(θ in degrees, λ in px) of the pixel line (a, b, c) (``conventions.theta_lambda``).
 
-    Direction (du, dv) = (b, -a), flipped so that dv > 0; θ = atan2(-du, dv).  A horizontal line
-    (dv = 0) has no θ in (-90, 90) nor a crossing of the centre row: returns (nan, nan).
+    Its direction is (du, dv) = (b, -a) and it crosses the centre row at u* = -(b cv + c) / a.
+    A horizontal line (a = 0) has no θ in (-90, 90) nor a crossing of the centre row:
+    (nan, nan).
     """
     a, b, c = (float(x) for x in line)
-    du, dv = b, -a
-    if abs(dv) < 1e-12:
+    if abs(a) < 1e-12:
         return float("nan"), float("nan")
-    if dv < 0:
-        du, dv = -du, -dv
-    theta = float(np.degrees(np.arctan2(-du, dv)))
-    u_star = -(b * cv + c) / a
-    return theta, float(cu - u_star)
+    u_star = -(b * intr.cv + c) / a
+    return theta_lambda((u_star, intr.cv), (b, -a), intr.width, intr.height)
 
 
 def wire_line_label(
@@ -128,7 +89,7 @@ def wire_line_label(
     p_perp = p - (p @ d) * d
     depth = float(np.linalg.norm(p_perp))
     line = image_line_of_axis(p, d, intr.K)
-    theta, lam = theta_lambda_from_image_line(line, intr.cu, intr.cv)
+    theta, lam = theta_lambda_from_image_line(line, intr)
     # The centre-row crossing must be in front of the camera: back-project it onto the axis.
     in_front = bool(np.isfinite(theta))
     width = float("nan")
@@ -153,3 +114,18 @@ def wire_line_label(
                 us.append(abs(ln @ np.array([u_star, intr.cv, 1.0])))
             width = float(us[0] + us[1])
     return LineLabel(in_front, theta, lam, width, depth)
+
+
+def oracle_label(lab: LineLabel, visible_px: int) -> dict:
+    """The frame's wire label from its line label and its visible wire pixels
+    (docs/CONVENTIONS.md §1):
+    a wire when the line's centre-row crossing is in front of the camera, at least
+    ``MIN_VISIBLE_PX`` wire pixels are visible and the line is not horizontal; otherwise the
+    no-wire values."""
+    has = bool(lab.in_front and visible_px >= MIN_VISIBLE_PX and abs(lab.theta_deg) < 90)
+    return {
+        "has_wire": int(has),
+        "theta_deg": float(lab.theta_deg) if has else NO_WIRE_THETA_DEG,
+        "lambda_px": float(lab.lambda_px) if has else NO_WIRE_LAMBDA_PX,
+        "width_px": float(lab.width_px) if has else 0.0,
+    }

@@ -3,14 +3,38 @@
 One :class:`FrameRenderer` per process (an OpenGL context is not shared across processes); worker
 processes make their own after they start.  ``MUJOCO_GL`` defaults to ``egl`` (headless) unless
 the user set it, and must be set before ``mujoco`` is first imported: ``import sim`` does that.
+
+The OpenGL context is opened on the first render, in the process that renders, never when the
+renderer is made: an env built in one process and used in another (Gymnasium's async vector
+env builds one in the parent to read its spaces, then forks) works. A process forked from one
+that had already opened a context cannot render (the driver's state does not survive a fork):
+it gets a :class:`RenderError` at once that says to spawn instead.
 """
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 
-__all__ = ["FrameRenderer"]
+__all__ = ["FrameRenderer", "RenderError"]
+
+_GL_OPENED_IN: int | None = None  # the pid of this process, once it has opened a GL context
+
+
+class RenderError(RuntimeError):
+    """The renderer cannot run in this process; the message says what to do."""
+
+
+def _check_gl_process() -> None:
+    if _GL_OPENED_IN is not None and _GL_OPENED_IN != os.getpid():
+        raise RenderError(
+            f"this process (pid {os.getpid()}) was forked from one that had already opened an "
+            f"OpenGL context (pid {_GL_OPENED_IN}), and MuJoCo's renderer cannot be used across "
+            "a fork: start worker processes with the 'spawn' method, e.g. gym.make_vec(..., "
+            "vectorization_mode='async', vector_kwargs={'context': 'spawn'}), or make the env "
+            "before anything renders in the parent")
 
 
 class FrameRenderer:
@@ -19,10 +43,7 @@ class FrameRenderer:
     def __init__(self, model: mujoco.MjModel, width: int, height: int, camera_id: int) -> None:
         self.model = model
         self.width, self.height = width, height
-        self._gl = mujoco.GLContext(max(width, 1), max(height, 1))
-        self._gl.make_current()
-        self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
+        self._gl = None  # opened on first use, in the process that renders (module docstring)
         self._scn = mujoco.MjvScene(model, maxgeom=4000)
         self._opt = mujoco.MjvOption()
         self._cam = mujoco.MjvCamera()
@@ -38,8 +59,23 @@ class FrameRenderer:
         self._opt.geomgroup[:] = 0
         self._opt.geomgroup[:3] = 1
 
+    def _current(self) -> None:
+        """Make this renderer's GL context current, opening it (and uploading the model's
+        textures) on first use."""
+        global _GL_OPENED_IN
+        if self._gl is None:
+            _check_gl_process()
+            self._gl = mujoco.GLContext(max(self.width, 1), max(self.height, 1))
+            self._gl.make_current()
+            self._pid = _GL_OPENED_IN = os.getpid()
+            self._con = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
+        else:
+            _check_gl_process()
+            self._gl.make_current()
+
     def upload_texture(self, tex_id: int) -> None:
-        self._gl.make_current()
+        self._current()
         mujoco.mjr_uploadTexture(self.model, self._con, tex_id)
 
     def render(self, data: mujoco.MjData, segmentation: bool = True):
@@ -58,7 +94,7 @@ class FrameRenderer:
         return self._segmentation()
 
     def _update_scene(self, data: mujoco.MjData) -> None:
-        self._gl.make_current()
+        self._current()
         mujoco.mjv_updateScene(self.model, data, self._opt, self._pert, self._cam,
                                mujoco.mjtCatBit.mjCAT_ALL, self._scn)
 
@@ -85,11 +121,11 @@ class FrameRenderer:
         return lut[np.clip(segid, 0, n)]
 
     def close(self) -> None:
-        if self._gl is not None:
+        if self._gl is not None and self._pid == os.getpid():  # a forked copy only forgets it
             self._gl.make_current()
             self._con.free()
             self._gl.free()
-            self._gl = None
+        self._gl = None
 
     def __del__(self) -> None:
         try:

@@ -13,18 +13,20 @@ parked far below the ground.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+import assets
+from conventions import R_MUJOCO_CV, Intrinsics
+
 from .config import N_CONDUCTOR, N_TOWER, N_TREE, FrameConfig
-from .labels import Intrinsics
 from .wire import WireGeometry, core_mesh, strand_mesh
 
 __all__ = [
-    "ASSETS",
     "ARM_XML",
     "WIRE_HEIGHT_M",
     "DEFAULT_WIRE_VARIANTS",
@@ -32,8 +34,7 @@ __all__ = [
     "WireScene",
 ]
 
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
-ARM_XML = ASSETS / "robot" / "arm.xml"
+ARM_XML = assets.path(assets.ROBOT_MJCF)
 WIRE_HEIGHT_M = 10.0
 WIRE_MESH_LENGTH_M = 1.0
 HIDDEN_GROUP = 5  # geoms of parked bodies go here; the renderer shows groups 0-2
@@ -54,8 +55,6 @@ DEFAULT_WIRE_VARIANTS = (
 
 def camera_fovy_deg(arm_xml: Path = ARM_XML) -> float:
     """The hand-eye camera's vertical field of view, read from the robot's MJCF."""
-    import xml.etree.ElementTree as ET
-
     try:
         for cam in ET.parse(arm_xml).getroot().iter("camera"):
             if cam.get("name") == "hand_eye":
@@ -80,7 +79,7 @@ def rangefinder_geometry(arm_xml: Path = ARM_XML) -> dict:
     mujoco.mj_kinematics(m, d)
     mujoco.mj_camlight(m, d)
     cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "hand_eye")
-    R_wc = d.cam_xmat[cam].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
+    R_wc = d.cam_xmat[cam].reshape(3, 3) @ R_MUJOCO_CV
     p_wc = d.cam_xpos[cam]
     names, origins, dirs = [], [], []
     for i in range(m.nsensor):
@@ -135,7 +134,14 @@ class WireScene:
     def _build_spec(self) -> mujoco.MjSpec:
         o = self.options
         if not Path(o.arm_xml).is_file():
-            raise SceneError(f"robot model {o.arm_xml} is missing; restore assets/robot/arm.xml")
+            raise SceneError(f"robot model {o.arm_xml} is missing; reinstall wiregrasp (the "
+                             "package ships assets/robot/arm.xml)")
+        diameters = {g.diameter_m for g in o.wire_variants}
+        if len(diameters) != 1:
+            raise SceneError(f"wire variants of different diameters ({sorted(diameters)} m) are "
+                             "not supported: one scene has one wire (its collision capsule, "
+                             "far spans and labels use one radius); give every variant the same "
+                             "diameter_m")
         spec = mujoco.MjSpec()
         spec.modelname = "wiregrasp_scene"
         spec.compiler.degree = False

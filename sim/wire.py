@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from conventions import WIRE_DIAMETER_M
+
 __all__ = ["WireGeometry", "strand_mesh", "core_mesh"]
 
 
@@ -29,7 +31,7 @@ class WireGeometry:
     handedness: +1 right-hand lay, -1 left-hand lay.
     """
 
-    diameter_m: float = 0.016
+    diameter_m: float = WIRE_DIAMETER_M
     n_strands: int = 14
     lay_ratio: float = 13.0
     handedness: int = 1

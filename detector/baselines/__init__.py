@@ -1,6 +1,6 @@
 """The paper's vision baselines (Table III), each behind AHSL's interface.
 
-Every baseline has a ``name`` (CONVENTIONS §4 method name) and
+Every baseline has a ``name`` (docs/CONVENTIONS.md §4 method name) and
 ``detect(image, *, rng=None) -> detector.Detection``:
 
 - :class:`HoughDetector` (``hough``): Canny edges, OpenCV's Hough transform, the two longest
@@ -14,6 +14,7 @@ Every baseline has a ``name`` (CONVENTIONS §4 method name) and
 :func:`make_baseline` builds one by its method name.
 """
 
+from .._validate import DetectorError
 from .hogsvm import HogSvmDetector, HogSvmParams, hog_features, load_hog_svm, train_hog_svm
 from .hough import HoughDetector
 from .lbpfcm import LbpFcmDetector, fuzzy_cmeans, texture_features
@@ -36,14 +37,12 @@ __all__ = [
 
 
 def make_baseline(method: str, *, model=None, **params):
-    """The baseline detector named ``method`` (CONVENTIONS §4).
+    """The baseline detector named ``method`` (docs/CONVENTIONS.md §4).
 
     ``hough`` and ``lbp-fcm`` take their keyword parameters (see their modules); ``hog-svm``
     is trained, so it needs ``model``, the path of a file written by
     :meth:`HogSvmDetector.save`.
     """
-    from .._validate import DetectorError
-
     if method == "hough":
         return HoughDetector(**params)
     if method == "lbp-fcm":

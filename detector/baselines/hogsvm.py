@@ -6,7 +6,7 @@ made comparable with AHSL by changing only the feature: the frame is cut into th
 m × m patches (:func:`detector.grid_boxes`, stride round(0.75 m)), each patch gets a HOG
 vector, an RBF SVM calls it wire or background, and the centres of the wire patches go to the
 same RANSAC + total-least-squares line step (:func:`detector.fit_line`) and the same θ, λ
-(CONVENTIONS §1). No homomorphic filter (that is AHSL's own contribution): HOG sees the grey
+(docs/CONVENTIONS.md §1). No homomorphic filter (that is AHSL's own contribution): HOG sees the grey
 frame as the camera gave it.
 
 Parameters (the paper gives none for this baseline; these are our choices):

@@ -8,7 +8,7 @@ longest two lines are selected to determine the parameter for the ground wire." 
 Pipeline: grey → Gaussian blur → Canny edges → OpenCV probabilistic Hough transform
 (``cv2.HoughLinesP``, segments with their lengths) → among the longest segments, the pair of
 nearly parallel segments that can be the two borders of one wire with the largest summed
-length → the centre line between them → θ, λ (CONVENTIONS §1, :func:`detector.line`).
+length → the centre line between them → θ, λ (docs/CONVENTIONS.md §1, :func:`detector.line`).
 
 Parameters (the paper names none; our choices, all :class:`HoughDetector` keywords):
 

@@ -12,18 +12,23 @@
 
 from __future__ import annotations
 
+import statistics
 import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["run", "bench_sim", "bench_detector", "render_frames"]
+import detector
+from sim.config import frame_rng
+from sim.frames import FrameMaker
+from sim.generate import generate
+
+from .episodes import EpisodeRunner, SourceSpec, episode_tasks
+
+__all__ = ["run", "bench_sim", "bench_detector", "bench_loop", "render_frames"]
 
 
 def render_frames(count: int, seed: int, sets=("A", "B")):
     """``count`` fresh frames per set, rendered in this process: [(image, mask, labels)]."""
-    from sim.config import frame_rng
-    from sim.frames import FrameMaker
-
     fm = FrameMaker()
     out = []
     try:
@@ -37,10 +42,6 @@ def render_frames(count: int, seed: int, sets=("A", "B")):
 
 
 def bench_sim(frames: int, seed: int, quiet: bool) -> dict:
-    from sim.config import frame_rng
-    from sim.frames import FrameMaker
-    from sim.generate import generate
-
     fm = FrameMaker()
     cfgs = [fm.sample(frame_rng(seed, "A", i), "A") for i in range(frames)]
     fm.make(cfgs[0])  # warm-up: first texture upload, shader compile
@@ -61,8 +62,6 @@ def bench_sim(frames: int, seed: int, quiet: bool) -> dict:
 
 
 def bench_detector(frames: int, seed: int, model: str | None) -> dict:
-    import detector
-
     det = detector.load(model)
     imgs = [img for img, _, _ in render_frames(max(1, frames // 2), seed)]
     return detector.run_bench(imgs, det, rng=seed)
@@ -70,10 +69,6 @@ def bench_detector(frames: int, seed: int, model: str | None) -> dict:
 
 def bench_loop(episodes: int, seed: int) -> dict:
     """Real-time factor of the loop in this process: oracle and AHSL on the same episodes."""
-    import statistics
-
-    from .episodes import EpisodeRunner, SourceSpec, episode_tasks
-
     runner = EpisodeRunner()
     res: dict = {}
     try:
@@ -97,10 +92,13 @@ def bench_loop(episodes: int, seed: int) -> dict:
     return res
 
 
-def run(args) -> dict:
+def run(only: str = "all", frames: int = 40, seed: int = 2024, model: str | None = None,
+        progress: bool = True) -> dict:
+    """Measure the figures ``only`` asks for (all, sim, detector, loop), print them and return
+    them."""
     figures: dict = {}
-    if args.only in ("all", "sim"):
-        r = bench_sim(args.frames, args.seed, args.quiet)
+    if only in ("all", "sim"):
+        r = bench_sim(frames, seed, not progress)
         figures["sim"] = r
         print(f"sim: bare render loop {r['bare_render_fps']:.1f} frames/s; generate "
               f"{r['generate_fps_workers_1']:.1f} frames/s with 1 worker "
@@ -108,12 +106,12 @@ def run(args) -> dict:
               f"{r['generate_fps_workers_2']:.1f} frames/s with 2 workers")
         per = r["generate_ms_per_frame_workers_1"]
         print("  per frame (1 worker): " + ", ".join(f"{k} {v:.1f} ms" for k, v in per.items()))
-    if args.only in ("all", "detector"):
-        r = bench_detector(args.frames, args.seed, args.model)
+    if only in ("all", "detector"):
+        r = bench_detector(frames, seed, model)
         figures["detector"] = r
         print(r.get("table", ""))
-    if args.only in ("all", "loop"):
-        r = bench_loop(max(1, args.frames // 20), args.seed)
+    if only in ("all", "loop"):
+        r = bench_loop(max(1, frames // 20), seed)
         figures["loop"] = r
         for k, v in r.items():
             print(f"loop ({k}): real-time factor {v['realtime_factor']:.2f} over {v['episodes']} "

@@ -8,17 +8,21 @@ trainers draw their patches from it (and mine hard negatives from it when asked)
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from tqdm import tqdm
 
-__all__ = ["training_samples", "subsample"]
+import detector
+from detector.baselines import train_hog_svm
+from detector.train import initial_subset
+from sim.dataset import open_dataset, patch_labels, training_patches
+
+__all__ = ["training_samples", "subsample", "train_method"]
 
 
 def training_samples(datasets, m: int, per_image: int, rng: np.random.Generator,
                      frames_per_set: int | None = None, progress: bool = True) -> list[tuple]:
-    import detector
-    from sim.dataset import patch_labels, training_patches
-
     total = sum(min(len(ds), frames_per_set or len(ds)) for ds in datasets)
     samples = []
     with tqdm(total=total, desc="patches", unit="frame", disable=not progress) as bar:
@@ -39,10 +43,28 @@ def training_samples(datasets, m: int, per_image: int, rng: np.random.Generator,
 def subsample(samples: list[tuple], per_image: int, rng: np.random.Generator) -> list[tuple]:
     """Each sample's pool cut down to at most ``per_image`` patches (up to a third wire), as
     :func:`detector.train` draws its first fit."""
-    from detector.train import initial_subset
-
     out = []
     for img, boxes, labels, truth in samples:
         keep = initial_subset(labels, per_image, rng)
         out.append((img, boxes[keep], labels[keep], truth))
     return out
+
+
+def train_method(method: str, data: list, *, seed: int = 0, patch_size: int = 12,
+                 per_image: int = 24, frames_per_set: int | None = None, progress: bool = True,
+                 **options):
+    """Train ``method`` (``ahsl`` or ``hog-svm``) on the data sets in the folders ``data``;
+    returns (the detector, the number of frames used). ``options`` go to the method's trainer
+    (for ahsl: beta, filter, P, R, C, gamma, grid_search, scaler, mining_rounds,
+    mine_per_image; for hog-svm: C, gamma, grid_search)."""
+    rng = np.random.default_rng(seed)
+    sets = [open_dataset(d) for d in data]
+    samples = training_samples(sets, patch_size, per_image, rng, frames_per_set,
+                               progress=progress)
+    if method == "hog-svm":
+        keep = {k: options[k] for k in ("C", "gamma", "grid_search") if k in options}
+        det = train_hog_svm(subsample(samples, per_image, rng), m=patch_size, rng=rng, **keep)
+    else:
+        det = detector.train(samples, m=patch_size, per_image=per_image, rng=rng, **options)
+    det.training["data"] = [Path(d).name for d in data]
+    return det, len(samples)

@@ -3,8 +3,8 @@ feature error the grasp tolerates.
 
 Per method (the oracle, ahsl, hough, hog-svm, lbp-fcm, rangefinder):
 
-- still-frame accuracy (CONVENTIONS §1, the paper's measure) on fresh sets A and B rendered for
-  the campaign (``DIR/data``), each method with its still-frame rule;
+- still-frame accuracy (docs/CONVENTIONS.md §1, the paper's measure) on fresh sets A and B
+  rendered for   the campaign (``DIR/data``), each method with its still-frame rule;
 - grasp success on the same N episodes (episode i: env seed S + i, set A's conditions for even
   i, B's for odd i), median time to grasp, failure reasons.
 
@@ -26,8 +26,15 @@ import math
 import time
 from pathlib import Path
 
+from matplotlib.figure import Figure
+
+import detector
+from conventions import atomic_path, atomic_write_bytes
+from sim.dataset import open_dataset
+from sim.generate import generate
+
 from .episodes import SourceSpec, episode_tasks, run_tasks, summarise, write_csv
-from .methods import METHODS
+from .methods import METHODS, frame_inputs, make_detector
 
 __all__ = ["run_campaign", "tolerance_specs", "noise_threshold", "CAMPAIGN_SOURCES"]
 
@@ -73,12 +80,6 @@ def noise_threshold(levels: list[float], rates: list[float], bar: float = SUCCES
 
 def _still_accuracy(out: Path, frames: int, seed: int, workers: int, progress: bool,
                     ray_address: str | None) -> dict:
-    import detector
-    from sim.dataset import open_dataset
-    from sim.generate import generate
-
-    from .methods import frame_inputs, make_detector
-
     acc: dict = {}
     for k, s in enumerate(("A", "B")):
         root = out / "data" / f"still_{s}"
@@ -94,14 +95,8 @@ def _still_accuracy(out: Path, frames: int, seed: int, workers: int, progress: b
 
 
 def plot_tolerance(tol: dict, path: Path) -> Path:
-    import os
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
+    fig = Figure(figsize=(12, 3.6))
+    axes = fig.subplots(1, 3, sharey=True)
     titles = {"noise": "Gaussian noise: sigma_lambda (px), sigma_theta = half (deg)",
               "dropout": "dropout: share of frames with no detection",
               "bias": "constant lambda bias (px)"}
@@ -126,10 +121,8 @@ def plot_tolerance(tol: dict, path: Path) -> Path:
                  "error; dashed: 0.95)" + (f"; success < 0.95 from sigma_lambda = {thr:.1f} px"
                                            if thr is not None else ""), fontsize=10)
     fig.tight_layout()
-    tmp = path.with_name(f".{path.stem}.partial.png")
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
     return path
 
 
@@ -145,7 +138,7 @@ def write_report(out: Path, res: dict) -> Path:
         "",
         f"{res['episodes']} episodes per method (env seeds {res['seed']} to "
         f"{res['seed'] + res['episodes'] - 1}, set A's conditions for even episodes, B's for "
-        f"odd), the same for every method. Still-frame accuracy (CONVENTIONS §1) on fresh "
+        f"odd), the same for every method. Still-frame accuracy (docs/CONVENTIONS.md §1) on fresh "
         f"sets of {res['still_frames']} frames each. Wall time {res['wall_s'] / 60:.1f} min "
         f"with {res['workers']} worker(s).",
         "",
@@ -175,9 +168,7 @@ def write_report(out: Path, res: dict) -> Path:
     lines += ["", "Success falls below 0.95 at sigma_lambda = "
               + (f"{thr:.1f} px (sigma_theta = {thr / 2:.1f} deg)." if thr is not None
                  else "none of the levels measured.")]
-    path = out / "campaign.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return atomic_write_bytes(out / "campaign.md", ("\n".join(lines) + "\n").encode())
 
 
 def run_campaign(out: str | Path, *, episodes: int = 100, seed: int = 5000, workers: int = 1,
@@ -227,5 +218,6 @@ def run_campaign(out: str | Path, *, episodes: int = 100, seed: int = 5000, work
     write_csv(rows, out / "campaign.csv")
     plot_tolerance(tol, out / "tolerance.png")
     write_report(out, res)
-    (out / "campaign.json").write_text(json.dumps(res, indent=2, default=float) + "\n")
+    atomic_write_bytes(out / "campaign.json",
+                       (json.dumps(res, indent=2, default=float) + "\n").encode())
     return res

@@ -1,4 +1,4 @@
-"""Every detection method of CONVENTIONS §4 behind one face: ``detect(input) -> Detection``.
+"""Every detection method of docs/CONVENTIONS.md §4 behind one face: ``detect(input) -> Detection``.
 
 Vision methods take the camera image; ``rangefinder`` takes the gripper's range readings, which
 a data set records with every frame.  :func:`frame_inputs` gives each method its input from a
@@ -11,8 +11,14 @@ from collections.abc import Iterator
 
 import numpy as np
 
+import detector
+from conventions import IMAGE_HEIGHT, IMAGE_WIDTH, Intrinsics
+from detector.baselines import make_baseline
+from detector.rangefinder import RangefinderDetector, RangefinderGeometry
+from sim.scene import camera_fovy_deg, rangefinder_geometry
+
 __all__ = ["METHODS", "TRAINABLE", "MethodError", "make_detector", "frame_inputs",
-           "range_readings", "default_model_path", "make_loop_detector"]
+           "range_readings", "make_loop_detector", "loop_rangefinder"]
 
 METHODS = ("ahsl", "hough", "hog-svm", "lbp-fcm", "rangefinder")
 TRAINABLE = ("ahsl", "hog-svm")
@@ -32,8 +38,6 @@ def _check(method: str) -> str:
 def make_detector(method: str, model: str | None = None, dataset=None):
     """The detector of ``method``; ``model`` for trained methods (None: the bundled one);
     ``dataset`` for the rangefinder (its manifest holds the beam geometry and intrinsics)."""
-    import detector
-
     _check(method)
     if method == "ahsl":
         return detector.load(model)
@@ -47,14 +51,10 @@ def make_detector(method: str, model: str | None = None, dataset=None):
         if not geom or not intr:
             raise MethodError(f"data set {dataset.root} records no rangefinder readings; "
                               "regenerate it with this version of 'wiregrasp generate'")
-        from detector.rangefinder import RangefinderDetector, RangefinderGeometry
-
         return RangefinderDetector(RangefinderGeometry.from_manifest(geom), f=intr["fx"],
                                    width=intr["width"], height=intr["height"])
-    from detector.baselines import make_baseline
-
     if method == "hog-svm":
-        path = model if model is not None else default_model_path(method)
+        path = model if model is not None else detector.bundled_model_path(method)
         return make_baseline(method, model=path)
     return make_baseline(method)
 
@@ -74,22 +74,14 @@ def make_loop_detector(method: str, model: str | None = None):
                                min_inliers=LOOP_MIN_PATCHES)
     if method != "rangefinder":
         return make_detector(method, model)
-    from detector.rangefinder import RangefinderDetector, RangefinderGeometry
-    from sim.labels import Intrinsics
-    from sim.scene import camera_fovy_deg, rangefinder_geometry
+    return loop_rangefinder()
 
-    intr = Intrinsics(320, 240, camera_fovy_deg())
+
+def loop_rangefinder() -> RangefinderDetector:
+    """The rangefinder baseline with the robot model's beams and the camera's intrinsics."""
+    intr = Intrinsics(IMAGE_WIDTH, IMAGE_HEIGHT, camera_fovy_deg())
     return RangefinderDetector(RangefinderGeometry.from_manifest(rangefinder_geometry()),
                                f=intr.f, width=intr.width, height=intr.height)
-
-
-def default_model_path(method: str):
-    """The bundled model of a trained method (assets/models/)."""
-    import detector
-
-    if method == "ahsl":
-        return detector.default_model_path()
-    return detector.default_model_path().parent / f"{method.replace('-', '')}_default.npz"
 
 
 def range_readings(row: dict, names: list[str]) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""The ``wiregrasp`` command (CONVENTIONS §4).
+"""The ``wiregrasp`` command (docs/CONVENTIONS.md §4).
 
 Every subcommand has ``--help``, exits 0 on success and 2 on bad usage or bad input with one line
 on stderr that says what was wrong and what to do.  ``--json PATH`` writes the command's figures
@@ -8,19 +8,23 @@ as one JSON object.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
 from pathlib import Path
 
-import sim  # noqa: F401  (selects headless rendering before mujoco is imported)
+from conventions import atomic_write_bytes
+from sim.generate import generate
 
-__all__ = ["main", "build_parser", "UsageError"]
+from . import bench, demo, reproduce
+from .campaign import run_campaign
+from .episodes import SourceSpec, run_grasp, summary_table
+from .errors import USER_ERRORS, UsageError
+from .evaluation import detect_images, evaluate_dataset, format_evaluation
+from .methods import METHODS, TRAINABLE
+from .training import train_method
 
-
-class UsageError(ValueError):
-    """A bad argument or input the command line should report in one line."""
+__all__ = ["main", "build_parser"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -72,10 +76,8 @@ def _nonneg(text: str) -> float:
 
 def _write_json(path: str | None, payload: dict) -> None:
     if path:
-        from sim.dataset import atomic_write_bytes
-
-        text = json.dumps(payload, indent=2, default=float) + "\n"
-        atomic_write_bytes(Path(path), text.encode())
+        atomic_write_bytes(Path(path), (json.dumps(payload, indent=2, default=float)
+                                        + "\n").encode())
 
 
 def _workers(text: str) -> int:
@@ -87,8 +89,6 @@ def _workers(text: str) -> int:
 
 # ---------------------------------------------------------------------------- generate
 def cmd_generate(args: argparse.Namespace) -> int:
-    from sim.generate import generate
-
     summary = generate(args.set, args.count, args.seed, args.out, workers=args.workers,
                        progress=not args.quiet, ray_address=args.ray)
     if summary.rendered == 0 and summary.skipped == args.count:
@@ -104,110 +104,35 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- detector commands
-def _load_method(method: str, model: str | None, dataset=None):
-    from controller.methods import MethodError, make_detector
-
-    try:
-        return make_detector(method, model, dataset)
-    except MethodError as exc:
-        raise UsageError(str(exc)) from None
-
-
 def cmd_train(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    import detector
-    from controller.training import training_samples
-    from sim.dataset import open_dataset
-
-    rng = np.random.default_rng(args.seed)
-    sets = [open_dataset(d) for d in args.data]
-    m = args.patch_size
-    samples = training_samples(sets, m, args.per_image, rng, args.frames_per_set,
-                               progress=not args.quiet)
-    total = len(samples)
-    if args.method == "hog-svm":
-        from controller.training import subsample
-        from detector.baselines import train_hog_svm
-
-        det = train_hog_svm(subsample(samples, args.per_image, rng), m=m, C=args.C,
-                            gamma=args.gamma, grid_search=args.grid_search, rng=rng)
-    else:
-        det = detector.train(
-            samples, beta=args.beta, filter=args.filter, m=m, P=args.lbp_points,
-            R=args.lbp_radius, C=args.C, gamma=args.gamma, grid_search=args.grid_search,
-            scaler=args.scaler, per_image=args.per_image, mining_rounds=args.mining_rounds,
-            mine_per_image=args.mine_per_image, rng=rng,
-        )
-    det.training["data"] = [str(Path(d).name) for d in args.data]
+    options = {"C": args.C, "gamma": args.gamma, "grid_search": args.grid_search}
+    if args.method == "ahsl":
+        options.update(beta=args.beta, filter=args.filter, P=args.lbp_points, R=args.lbp_radius,
+                       scaler=args.scaler, mining_rounds=args.mining_rounds,
+                       mine_per_image=args.mine_per_image)
+    det, frames = train_method(args.method, args.data, seed=args.seed,
+                               patch_size=args.patch_size, per_image=args.per_image,
+                               frames_per_set=args.frames_per_set, progress=not args.quiet,
+                               **options)
     path = det.save(args.out)
     info = det.training
-    print(f"trained {args.method} on {total} frames ({info.get('n_train')} patches, "
+    print(f"trained {args.method} on {frames} frames ({info.get('n_train')} patches, "
           f"{info.get('n_support')} support vectors) -> {path}")
-    _write_json(args.json, {"model": str(path), "params": dataclasses.asdict(det.params),
-                            **info})
+    _write_json(args.json, {"model": str(path), "params": det.params.to_json(), **info})
     return 0
 
 
-def _print_evaluation(res: dict) -> None:
-    print(f"{res['method']}: accuracy {res['accuracy']:.3f} ({res['correct']}/{res['n']}), "
-          f"{res['ms_per_frame']:.2f} ms/frame")
-    buckets = res.get("by_light_bucket") or {}
-    if buckets:
-        print("  by lighting: " + ", ".join(
-            f"{k} {v['accuracy']:.3f} (n={v['n']})" for k, v in buckets.items()))
-    parts = [f"{k.replace('_', '-')} {res[k]['accuracy']:.3f} (n={res[k]['n']})"
-             for k in ("wire", "no_wire") if isinstance(res.get(k), dict)]
-    if parts:
-        print("  frames with a wire / without: " + ", ".join(parts))
-    extra = {k: res[k] for k in ("mean_abs_dtheta_deg", "mean_abs_dlambda_px", "misses",
-                                 "wrong_line", "false_alarms") if k in res}
-    if extra:
-        print("  " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
-                               for k, v in extra.items()))
-    print("  (mean |dtheta|, |dlambda| over wire frames where a line was found; misses: wire "
-          "frames reported empty; wrong-line: a line outside 3 deg / 5 px)")
-
-
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    import detector
-    from controller.methods import frame_inputs
-    from sim.dataset import open_dataset
-
-    ds = open_dataset(args.data)
-    det = _load_method(args.method, args.model, ds)
-    n = min(len(ds), args.limit) if args.limit else len(ds)
-    from tqdm import tqdm
-
-    frames = frame_inputs(args.method, ds, n)
-    frames = tqdm(frames, total=n, desc=f"evaluate {args.method}", unit="frame",
-                  disable=args.quiet)
-    res = detector.evaluate(det.detect, frames, method=args.method)
-    res["data"] = str(args.data)
-    res["set"] = ds.set
-    _print_evaluation(res)
+    res = evaluate_dataset(args.method, args.data, args.model, args.limit,
+                           progress=not args.quiet)
+    print(format_evaluation(res))
     _write_json(args.json, res)
     return 0
 
 
-def _read_image(path: str):
-    import cv2
-
-    p = Path(path)
-    img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED) if p.is_file() else None
-    if img is None:
-        raise UsageError(f"cannot read image {path}: not a file or not an image OpenCV reads")
-    if img.ndim == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_BGRA2RGB if img.shape[2] == 4 else cv2.COLOR_BGR2RGB)
-    return img
-
-
 def cmd_detect(args: argparse.Namespace) -> int:
-    det = _load_method(args.method, args.model)
     out = []
-    for path in args.images:
-        d = det.detect(_read_image(path))
-        rec = {"image": path, **d.as_dict()}
+    for rec in detect_images(args.method, args.model, args.images):
         out.append(rec)
         print(json.dumps(rec))
     _write_json(args.json, {"detections": out})
@@ -215,17 +140,13 @@ def cmd_detect(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from controller.bench import run
-
-    figures = run(args)
+    figures = bench.run(args.only, args.frames, args.seed, args.model, progress=not args.quiet)
     _write_json(args.json, figures)
     return 0
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from controller.reproduce import run
-
-    r = run(args.out, quick=args.quick, workers=args.workers, progress=not args.quiet)
+    r = reproduce.run(args.out, quick=args.quick, workers=args.workers, progress=not args.quiet)
     print((Path(args.out) / "report.md").read_text())
     print(f"reproduce: wrote table2.md, figure13.csv, figure13.png, table3.md, figure14.png, "
           f"report.md and results.json to {args.out} in {r['wall_s'] / 60:.1f} min")
@@ -234,9 +155,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- closed loop
-def _source_spec(args: argparse.Namespace):
-    from controller.episodes import SourceSpec
-
+def _source_spec(args: argparse.Namespace) -> SourceSpec:
     errors = {"sigma_theta_deg": args.noise_theta, "sigma_lambda_px": args.noise_lambda,
               "dropout": args.dropout, "bias_theta_deg": args.bias_theta,
               "bias_lambda_px": args.bias_lambda}
@@ -255,59 +174,15 @@ def _source_spec(args: argparse.Namespace):
     return SourceSpec("perturbed", **errors) if perturbed else SourceSpec("oracle")
 
 
-def run_grasp_campaign(spec, episodes: int, seed: int, out: Path, *, workers: int = 1,
-                       sets: tuple[str, ...] = ("A", "B"), video: str | None = None,
-                       keep_steps: bool = False, progress: bool = True,
-                       ray_address: str | None = None) -> tuple[list[dict], list[list], dict]:
-    """Episodes of one feature source: rows, step traces and the summary; writes
-    ``episodes.csv`` and ``summary.json`` to ``out`` and the first episode's video."""
-    from controller.episodes import (
-        EpisodeRunner,
-        episode_tasks,
-        run_tasks,
-        spec_dict,
-        summarise,
-        validate_spec,
-        write_csv,
-    )
-
-    validate_spec(spec)
-    tasks = episode_tasks(episodes, seed, spec, sets=sets, keep_steps=keep_steps)
-    done = []
-    runner = None
-    if video:
-        from controller.video import record_episode
-
-        runner = EpisodeRunner()
-        done.append(record_episode(runner, tasks[0], video))
-        tasks = tasks[1:]
-    try:
-        done += run_tasks(tasks, workers=workers, progress=progress,
-                          desc=f"grasp ({spec.label})", runner=runner,
-                          ray_address=ray_address)
-    finally:
-        if runner is not None:
-            runner.close()
-    rows = [r for r, _ in done]
-    summary = {**summarise(rows), "source": spec_dict(spec), "seed": seed,
-               "sets": list(sets), "workers": workers}
-    out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows, out / "episodes.csv")
-    _write_json(str(out / "summary.json"), summary)
-    return rows, [s for _, s in done], summary
-
-
 def cmd_grasp(args: argparse.Namespace) -> int:
-    from controller.episodes import summary_table
-
     spec = _source_spec(args)
     if args.video and not str(args.video).lower().endswith(".mp4"):
         raise UsageError(f"--video {args.video}: give a path ending in .mp4")
     sets = ("A", "B") if args.set == "AB" else (args.set,)
     out = Path(args.out)
-    rows, _, summary = run_grasp_campaign(spec, args.episodes, args.seed, out,
-                                          workers=args.workers, sets=sets, video=args.video,
-                                          progress=not args.quiet, ray_address=args.ray)
+    _, _, summary = run_grasp(spec, args.episodes, args.seed, out, workers=args.workers,
+                              sets=sets, video=args.video, progress=not args.quiet,
+                              ray_address=args.ray)
     print(summary_table(spec.label, summary))
     print(f"per-episode rows: {out / 'episodes.csv'}; summary: {out / 'summary.json'}"
           + (f"; video of episode 0: {args.video}" if args.video else ""))
@@ -316,8 +191,6 @@ def cmd_grasp(args: argparse.Namespace) -> int:
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
-    from controller.campaign import run_campaign
-
     res = run_campaign(args.out, episodes=args.episodes, seed=args.seed, workers=args.workers,
                        quick=args.quick, progress=not args.quiet, ray_address=args.ray,
                        tolerance_episodes=args.tolerance_episodes)
@@ -329,9 +202,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from controller.demo import run
-
-    run(args)
+    demo.run(args.out, frames=args.frames, seed=args.seed, episodes=args.episodes,
+             workers=args.workers, progress=not args.quiet)
     return 0
 
 
@@ -343,9 +215,8 @@ def _ray_option(sp) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from controller.methods import METHODS, TRAINABLE
-
-    p = _Parser(prog="wiregrasp", description=__doc__.splitlines()[0])
+    p = _Parser(prog="wiregrasp", description="wiregrasp: a simulated visual-servo grasping "
+                "testbed for power-line inspection robots (see docs/CONVENTIONS.md §4)")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 
@@ -353,7 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--json", metavar="PATH", help=json_help)
         sp.add_argument("--quiet", action="store_true", help="no progress bars")
 
-    g = sub.add_parser("generate", help="render a labelled data set (CONVENTIONS §3)")
+    g = sub.add_parser("generate", help="render a labelled data set (docs/CONVENTIONS.md §3)")
     g.add_argument("--set", required=True, choices=["A", "B"],
                    help="A: older, weathered wire; B: newer, bright wire")
     g.add_argument("--count", required=True, type=_positive_int, help="number of frames")
@@ -395,7 +266,8 @@ def build_parser() -> argparse.ArgumentParser:
     common(t)
     t.set_defaults(func=cmd_train)
 
-    e = sub.add_parser("evaluate", help="accuracy (CONVENTIONS §1) of a method on a data set")
+    e = sub.add_parser("evaluate",
+                       help="accuracy (docs/CONVENTIONS.md §1) of a method on a data set")
     e.add_argument("--data", required=True, metavar="DIR")
     e.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
     e.add_argument("--method", default="ahsl", choices=METHODS,
@@ -498,26 +370,34 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+# What an interrupted command leaves behind, and what to do about it.
+_INTERRUPTED = {
+    "generate": "the frames rendered so far are kept: run the same command again to resume",
+    "reproduce": "the complete data sets are kept and reused by the next run; the report was "
+                 "not written: run the same command again",
+    "campaign": "the complete still-frame sets are kept and reused by the next run; the report "
+                "was not written: run the same command again",
+    "demo": "the complete frame sets are kept and reused by the next run; the report was not "
+            "finished: run the same command again",
+}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from detector import DetectorError
-    from sim.dataset import DatasetError
-    from sim.distributed import DistributedError
-    from sim.scene import SceneError
-
     prog = f"wiregrasp {args.command}"
     try:
         return int(args.func(args) or 0)
-    except (UsageError, DatasetError, SceneError, DetectorError, DistributedError) as exc:
+    except USER_ERRORS as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours
         sys.stderr.close()
         return 0
     except KeyboardInterrupt:
-        print(f"{prog}: interrupted; nothing complete was lost: run the same command again to "
-              "resume", file=sys.stderr)
+        left = _INTERRUPTED.get(args.command, "no partial output was written (files are "
+                                "written whole or not at all)")
+        print(f"{prog}: interrupted; {left}", file=sys.stderr)
         return 2
     except OSError as exc:
         print(f"{prog}: error: {exc.strerror or exc} ({exc.filename or ''}); check the path and "

@@ -13,14 +13,27 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 import multiprocessing as mp
 import statistics
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import gymnasium as gym
+from tqdm import tqdm
+
+import sim
+from conventions import atomic_write_bytes
+from sim.distributed import ray_map
+
+from ..arm import ArmModel
+from ..loop import REASONS, DetectorSource, OracleSource, PerturbedOracleSource, run_episode
+from .methods import make_loop_detector
+from .video import record_episode
+
 __all__ = ["SourceSpec", "EpisodeTask", "episode_tasks", "EpisodeRunner", "run_tasks",
-           "summarise", "write_csv", "validate_spec", "summary_table"]
+           "summarise", "write_csv", "validate_spec", "summary_table", "run_grasp"]
 
 SETS = ("A", "B")
 
@@ -93,8 +106,6 @@ def validate_spec(spec: SourceSpec) -> None:
 
 
 def _make_detector(spec: SourceSpec):
-    from .methods import make_loop_detector
-
     return make_loop_detector(spec.method, spec.model)
 
 
@@ -102,19 +113,11 @@ class EpisodeRunner:
     """One env (one renderer), the arm model and the detectors, reused across episodes."""
 
     def __init__(self):
-        import gymnasium as gym
-
-        import sim
-
-        from .arm import ArmModel
-
         self.env = gym.make(sim.ENV_ID).unwrapped
         self.arm = ArmModel()
         self._detectors: dict = {}
 
     def source(self, spec: SourceSpec):
-        from .loop import DetectorSource, OracleSource, PerturbedOracleSource
-
         if spec.features == "oracle":
             return OracleSource()
         if spec.features == "perturbed":
@@ -133,8 +136,6 @@ class EpisodeRunner:
             ) -> tuple[dict, list]:
         """Play ``task``; the camera image is rendered when the source looks at it, when
         ``on_step`` is given (videos) or when ``images`` says so."""
-        from .loop import run_episode
-
         if images is None:
             images = task.spec.looks or on_step is not None
         res = run_episode(self.env, task.seed, arm=self.arm, source=self.source(task.spec),
@@ -195,8 +196,6 @@ def run_tasks(tasks: list[EpisodeTask], *, workers: int = 1, progress: bool = Tr
               ray_address: str | None = None) -> list[tuple[dict, list]]:
     """Play every task; (row, steps) in task order.  ``workers`` > 1 spreads them over
     processes, ``ray_address`` over a Ray cluster's workers."""
-    from tqdm import tqdm
-
     for spec in {t.spec for t in tasks}:
         validate_spec(spec)
     bar = tqdm(total=len(tasks), desc=desc, unit="episode", disable=not progress)
@@ -210,8 +209,6 @@ def run_tasks(tasks: list[EpisodeTask], *, workers: int = 1, progress: bool = Tr
 
     try:
         if ray_address is not None:
-            from sim.distributed import ray_map
-
             for item in ray_map(_worker_run, tasks, ray_address):
                 note(item)
         elif workers <= 1 or len(tasks) <= 1:
@@ -235,8 +232,6 @@ def run_tasks(tasks: list[EpisodeTask], *, workers: int = 1, progress: bool = Tr
 
 def summarise(rows: list[dict]) -> dict:
     """The figures of a run: success rate, time to grasp, failure reasons, real-time factor."""
-    from .loop import REASONS
-
     n = len(rows)
     ok = [r for r in rows if r["success"]]
     times = [float(r["time_to_grasp_s"]) for r in ok]
@@ -276,8 +271,6 @@ def summary_table(label: str, s: dict) -> str:
 
 def write_csv(rows: list[dict], path: str | Path) -> Path:
     """All rows (the union of their columns, in first-seen order), written atomically."""
-    from sim.dataset import atomic_write_bytes
-
     cols: list[str] = []
     for r in rows:
         cols += [k for k in r if k not in cols]
@@ -295,3 +288,35 @@ def write_csv(rows: list[dict], path: str | Path) -> Path:
 def spec_dict(spec: SourceSpec) -> dict:
     return {**asdict(spec), "label": spec.label}
 
+
+
+def run_grasp(spec: SourceSpec, episodes: int, seed: int, out: Path, *, workers: int = 1,
+              sets: tuple[str, ...] = SETS, video: str | None = None, keep_steps: bool = False,
+              progress: bool = True, ray_address: str | None = None
+              ) -> tuple[list[dict], list[list], dict]:
+    """Episodes of one feature source: rows, step traces and the summary; writes
+    ``episodes.csv`` and ``summary.json`` to ``out`` and, with ``video``, the first episode's
+    video (played in this process)."""
+    validate_spec(spec)
+    tasks = episode_tasks(episodes, seed, spec, sets=sets, keep_steps=keep_steps)
+    done = []
+    runner = None
+    if video:
+        runner = EpisodeRunner()
+        done.append(record_episode(runner, tasks[0], video))
+        tasks = tasks[1:]
+    try:
+        done += run_tasks(tasks, workers=workers, progress=progress,
+                          desc=f"grasp ({spec.label})", runner=runner,
+                          ray_address=ray_address)
+    finally:
+        if runner is not None:
+            runner.close()
+    rows = [r for r, _ in done]
+    summary = {**summarise(rows), "source": spec_dict(spec), "seed": seed,
+               "sets": list(sets), "workers": workers}
+    out = Path(out)
+    write_csv(rows, out / "episodes.csv")
+    atomic_write_bytes(out / "summary.json",
+                       (json.dumps(summary, indent=2, default=float) + "\n").encode())
+    return rows, [s for _, s in done], summary

@@ -7,11 +7,14 @@ and the truth; the last frame says how the episode ended.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import cv2
+import imageio.v2 as imageio
 import numpy as np
+
+from conventions import atomic_path
+from sim.contact import draw_line
 
 __all__ = ["EpisodeVideo", "record_episode"]
 
@@ -32,8 +35,6 @@ class EpisodeVideo:
         self.frames: list[np.ndarray] = []
 
     def on_step(self, obs: dict, info: dict, step: dict) -> None:
-        from sim.contact import draw_line
-
         img = np.ascontiguousarray(obs["image"].copy())
         if step.get("has_wire"):
             draw_line(img, step["true_theta_deg"], step["true_lambda_px"], (0, 255, 0))
@@ -63,8 +64,6 @@ class EpisodeVideo:
     def write(self, path: str | Path, fps: int = 20, ending: str = "") -> Path:
         """Write the MP4 (H.264 by imageio-ffmpeg), atomically; the last frame is held 1 s
         with ``ending`` written on it."""
-        import imageio.v2 as imageio
-
         if not self.frames:
             raise ValueError("no frames recorded")
         last = self.frames[-1].copy()
@@ -72,18 +71,16 @@ class EpisodeVideo:
             _text(last, ending, (8, last.shape[0] - 40), (255, 255, 0), 0.5)
         frames = self.frames[:-1] + [last] * fps
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.stem}.partial{path.suffix or '.mp4'}")
-        with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7,
-                                macro_block_size=16, format="FFMPEG") as w:
+        with atomic_path(path, suffix=path.suffix or ".mp4") as tmp, imageio.get_writer(
+                tmp, fps=fps, codec="libx264", quality=7, macro_block_size=16,
+                format="FFMPEG") as w:
             for f in frames:
                 w.append_data(f)
-        os.replace(tmp, path)
         return path
 
 
 def record_episode(runner, task, path: str | Path) -> tuple[dict, list]:
-    """Play ``task`` with ``runner`` (:class:`controller.episodes.EpisodeRunner`) and write its
+    """Play ``task`` with ``runner`` (:class:`controller.app.episodes.EpisodeRunner`) and write its
     video to ``path``; returns the episode's (row, steps) like ``runner.run``."""
     video = EpisodeVideo(f"{task.spec.label}, set {task.set}, seed {task.seed}")
     row, steps = runner.run(task, on_step=video.on_step)

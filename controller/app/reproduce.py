@@ -26,7 +26,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 from tqdm import tqdm
+
+import detector
+from conventions import atomic_path, atomic_write_bytes
+from detector.baselines import make_baseline, train_hog_svm
+from sim.dataset import open_dataset
+from sim.generate import generate
+
+from .methods import frame_inputs, make_detector
+from .training import subsample, training_samples
 
 __all__ = ["run", "write_reports", "PAPER", "BETAS", "sizes"]
 
@@ -62,21 +72,12 @@ def _wilson_halfwidth(p: float, n: int) -> float:
 
 
 def _evaluate(method: str, det, ds, progress: bool, label: str) -> dict:
-    import detector
-    from controller.methods import frame_inputs
-
     frames = tqdm(frame_inputs(method, ds), total=len(ds), desc=label, unit="frame",
                   disable=not progress, leave=False)
     return detector.evaluate(det.detect, frames, method=method)
 
 
 def run(out: str | Path, quick: bool = False, workers: int = 2, progress: bool = True) -> dict:
-    import detector
-    from controller.methods import make_detector
-    from controller.training import training_samples
-    from sim.dataset import open_dataset
-    from sim.generate import generate
-
     t_start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -114,7 +115,7 @@ def run(out: str | Path, quick: bool = False, workers: int = 2, progress: bool =
     res = eval_both("ahsl", ahsl, "ahsl")
     results["table3"]["ahsl"] = {s: _summary(r) for s, r in res.items()}
     for method in BASELINES:
-        det = _baseline(method, samples, data, make_detector)
+        det = _baseline(method, samples, data)
         res = eval_both(method, det, method)
         results["table3"][method] = {s: _summary(r) for s, r in res.items()}
     results["wall_s"] = time.perf_counter() - t_start
@@ -122,17 +123,12 @@ def run(out: str | Path, quick: bool = False, workers: int = 2, progress: bool =
     return results
 
 
-def _baseline(method, samples, data, make_detector):
+def _baseline(method, samples, data):
     if method == "rangefinder":
         return make_detector(method, dataset=data["test", "A"])
     if method == "hog-svm":
-        from controller.training import subsample
-        from detector.baselines import train_hog_svm
-
         rng = np.random.default_rng(0)
         return train_hog_svm(subsample(samples, 2, rng), grid_search=True, rng=rng)
-    from detector.baselines import make_baseline
-
     return make_baseline(method)
 
 
@@ -153,12 +149,17 @@ def write_reports(out: str | Path, quick: bool = False) -> None:
     _write(out, json.loads((out / "results.json").read_text()), quick)
 
 
+def _text(path: Path, lines: list[str]) -> None:
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
+
+
+def _figure(fig: Figure, path: Path) -> None:
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120)
+
+
 def _write(out: Path, r: dict, quick: bool) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     n_test = r["sizes"]["test"]
     t2 = r["table2"]
     lines = ["# Table II: the homomorphic filter (β = 0.5)", "",
@@ -169,15 +170,16 @@ def _write(out: Path, r: dict, quick: bool) -> None:
         cells = [f"{_pct(t2[f][s]['accuracy'])} ({_pct(PAPER['table2'][s][f])})"
                  for f in FILTERS]
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
-    (out / "table2.md").write_text("\n".join(lines) + "\n")
+    _text(out / "table2.md", lines)
 
     f13 = r["figure13"]
     rows = ["beta,accuracy_A,accuracy_B"]
     for b in BETAS:
         k = f"{b:.2f}"
         rows.append(f"{k},{f13[k]['A']['accuracy']:.4f},{f13[k]['B']['accuracy']:.4f}")
-    (out / "figure13.csv").write_text("\n".join(rows) + "\n")
-    fig, ax = plt.subplots(figsize=(6, 4))
+    _text(out / "figure13.csv", rows)
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots()
     for s, mk in (("A", "o-"), ("B", "s-")):
         ax.plot(BETAS, [f13[f"{b:.2f}"][s]["accuracy"] for b in BETAS], mk, label=f"set {s}")
     ax.axvline(PAPER["figure13"]["best_beta"], color="grey", ls=":", label="paper's best β")
@@ -186,9 +188,7 @@ def _write(out: Path, r: dict, quick: bool) -> None:
     ax.set_title(f"Figure 13 on synthetic sets ({n_test} test frames each)")
     ax.set_ylim(0, 1)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "figure13.png", dpi=120)
-    plt.close(fig)
+    _figure(fig, out / "figure13.png")
 
     t3 = r["table3"]
     order = list(BASELINES) + ["ahsl"]
@@ -205,8 +205,9 @@ def _write(out: Path, r: dict, quick: bool) -> None:
         ms = (a["ms_per_frame"] + b["ms_per_frame"]) / 2
         lines.append(f"| {names[mth]} | {_pct(a['accuracy'])} ({_pct(PAPER['table3']['A'][mth])})"
                      f" | {_pct(b['accuracy'])} ({_pct(PAPER['table3']['B'][mth])}) | {ms:.2f} |")
-    (out / "table3.md").write_text("\n".join(lines) + "\n")
-    fig, ax = plt.subplots(figsize=(7, 4))
+    _text(out / "table3.md", lines)
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
     x = np.arange(len(order))
     for k, s in enumerate(("A", "B")):
         ax.bar(x + (k - 0.5) * 0.38, [t3[m][s]["accuracy"] for m in order], 0.38,
@@ -218,12 +219,11 @@ def _write(out: Path, r: dict, quick: bool) -> None:
     ax.set_ylim(0, 1)
     ax.set_title("Figure 14 on synthetic sets (bars) and the paper's values (dashes)")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "figure14.png", dpi=120)
-    plt.close(fig)
+    _figure(fig, out / "figure14.png")
 
-    (out / "report.md").write_text(_report(r, quick))
-    (out / "results.json").write_text(json.dumps(r, indent=2, default=float) + "\n")
+    atomic_write_bytes(out / "report.md", _report(r, quick).encode())
+    atomic_write_bytes(out / "results.json",
+                       (json.dumps(r, indent=2, default=float) + "\n").encode())
 
 
 def _report(r: dict, quick: bool) -> str:

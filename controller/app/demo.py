@@ -12,8 +12,19 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+import detector
+from conventions import atomic_path, atomic_write_bytes
+from sim.contact import annotate, contact_sheet
+from sim.dataset import open_dataset
+from sim.generate import generate
+
+from .episodes import SourceSpec, run_grasp, summary_table
 
 __all__ = ["run", "plot_errors"]
 
@@ -21,12 +32,7 @@ STATE_COLOURS = {"search": "#f4cccc", "align": "#fff2cc", "approach": "#d9ead3",
                  "close": "#cfe2f3", "verify": "#d9d2e9", "retry": "#fce5cd", "abort": "#cccccc"}
 
 
-def _contact_sheet(args, out: Path) -> dict:
-    import detector
-    from sim.contact import annotate, contact_sheet
-    from sim.dataset import open_dataset
-    from sim.generate import generate
-
+def _contact_sheet(out: Path, frames: int, seed: int, progress: bool) -> dict:
     summary: dict = {"sets": {}}
     try:
         det = detector.load(None)
@@ -34,7 +40,7 @@ def _contact_sheet(args, out: Path) -> dict:
         det = None
     tiles = []
     for s in ("A", "B"):
-        gs = generate(s, args.frames, args.seed, out / f"set_{s}", progress=not args.quiet)
+        gs = generate(s, frames, seed, out / f"set_{s}", progress=progress)
         ds = open_dataset(out / f"set_{s}")
         entry = {"frames": len(ds), "frames_per_s": round(gs.fps, 1)}
         if det is not None:
@@ -52,14 +58,9 @@ def _contact_sheet(args, out: Path) -> dict:
 
 def plot_errors(rows: list[dict], traces: list[list[dict]], path: str | Path) -> Path:
     """θ and λ error (used minus true) over time, one row of two panels per episode."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
     n = len(rows)
-    fig, axes = plt.subplots(n, 2, figsize=(11, 1.7 * n + 0.6), sharex=True, squeeze=False)
+    fig = Figure(figsize=(11, 1.7 * n + 0.6))
+    axes = fig.subplots(n, 2, sharex=True, squeeze=False)
     for k, (row, steps) in enumerate(zip(rows, traces, strict=True)):
         t = np.array([s["t"] for s in steps])
         ok = np.array([bool(s["found"] and s["has_wire"]) for s in steps])
@@ -85,36 +86,34 @@ def plot_errors(rows: list[dict], traces: list[list[dict]], path: str | Path) ->
                              f"{row['reason']}", fontsize=8, loc="left")
     for j, name in enumerate(("theta", "lambda")):
         axes[-1, j].set_xlabel(f"time (s); {name} error clipped to the axis range", fontsize=8)
-    handles = [matplotlib.patches.Patch(color=c, label=s) for s, c in STATE_COLOURS.items()]
+    handles = [Patch(color=c, label=s) for s, c in STATE_COLOURS.items()]
     fig.legend(handles=handles, loc="upper center", ncol=7, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.4 / (1.7 * n + 0.6)))
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.partial.png")
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90)
     return path
 
 
-def run(args) -> dict:
-    from controller.cli import run_grasp_campaign
-    from controller.episodes import SourceSpec, summary_table
-
-    out = Path(args.out)
+def run(out: str | Path = "out/demo", *, frames: int = 12, seed: int = 7, episodes: int = 10,
+        workers: int = 2, progress: bool = True) -> dict:
+    """The demo (module docstring) into the report folder ``out``; prints its tables."""
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = _contact_sheet(args, out)
+    summary = _contact_sheet(out, frames, seed, progress)
     print(f"{'set':<4}{'frames':>8}{'accuracy':>10}{'ms/frame':>10}   (still frames)")
     for s, e in summary["sets"].items():
         acc = f"{e['accuracy']:.3f}" if "accuracy" in e else "-"
         ms = f"{e['ms_per_frame']:.1f}" if "ms_per_frame" in e else "-"
         print(f"{s:<4}{e['frames']:>8}{acc:>10}{ms:>10}")
     spec = SourceSpec("detector", "ahsl")
-    rows, traces, grasp = run_grasp_campaign(
-        spec, args.episodes, args.seed, out, workers=args.workers, video=str(out / "episode.mp4"),
-        keep_steps=True, progress=not args.quiet)
+    rows, traces, grasp = run_grasp(
+        spec, episodes, seed, out, workers=workers, video=str(out / "episode.mp4"),
+        keep_steps=True, progress=progress)
     plot_errors(rows, traces, out / "errors.png")
     summary["grasp"] = grasp
-    (out / "demo.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    atomic_write_bytes(out / "demo.json",
+                       (json.dumps(summary, indent=2, default=float) + "\n").encode())
     print()
     print(f"{'ep':>3} {'seed':>5} {'set':>3} {'outcome':<18} {'t (s)':>6} {'found':>6} "
           f"{'|dth|':>6} {'|dla|':>6}")
