@@ -8,18 +8,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controller import arm as arm_mod
-from controller.arm import (
-    ACTUATED_JOINTS,
-    ARM_XML,
-    HOME_CAMERA_POSITION,
-    HOME_CAMERA_ROTATION_MUJOCO,
-    ArmModel,
-    camera_intrinsics,
-    qpos_adr_from_mjmodel,
-)
+from controller.arm import ACTUATED_JOINTS, ARM_XML, ArmModel, qpos_adr_from_mjmodel
 
 SCENE_XML = ARM_XML.parent / "scene.xml"
+#: The camera in the arm_base frame in the ``home`` keyframe, as the MJCF's numbers place it.
+HOME_CAMERA_POSITION = np.array([0.0112928, 0.0, 0.5626678])
+#: Its orientation (MuJoCo convention, columns = camera x, y, z in the base frame): camera
+#: x = base +y, camera y (image up) = base +x, camera -z (view direction) = base +z.
+HOME_CAMERA_ROTATION_MUJOCO = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 N_RANDOM = 50
 FAN_NAMES = [f"range_fan_r{row}_{k}" for row in range(2) for k in range(8)]
 ALL_RANGE_NAMES = ["range", *FAN_NAMES]
@@ -52,11 +48,6 @@ def _range_readings(model, data):
 
 
 # ---- the file itself -------------------------------------------------------------------------
-
-
-def test_public_names_resolve():
-    for name in arm_mod.__all__:
-        assert hasattr(arm_mod, name), name
 
 
 def test_mjcf_structure():
@@ -208,10 +199,11 @@ def _theta_lambda(K, T_world_cam_cv, p_world_a, p_world_b):
 
 
 def test_home_pose_camera_and_seated_wire_projection(arm):
-    K = camera_intrinsics()
+    intr = arm.intrinsics
+    assert (intr.width, intr.height, intr.fovy_deg) == (320, 240, 60.0)  # the MJCF's camera
+    K = intr.K
     assert K[1, 1] == pytest.approx(120 / math.tan(math.radians(30)))
     assert K[0, 0] == K[1, 1] and (K[0, 2], K[1, 2]) == (159.5, 119.5)
-    np.testing.assert_allclose(arm.camera_intrinsics(), K)
 
     q = arm.home_q
     T_cam = arm.T_world_camera_mujoco(q)

@@ -4,11 +4,13 @@ seed gives the same episode whatever the number of workers."""
 import numpy as np
 import pytest
 
+from controller.app.episodes import SourceSpec, episode_tasks, run_tasks, summarise
 from controller.arm import ArmModel
-from controller.episodes import SourceSpec, episode_tasks, run_tasks, summarise
 from controller.grasp import GraspState
 
 ORACLE_SEEDS = 100  # episodes 0..19 play env seeds 100..119
+
+pytestmark = pytest.mark.slow  # closed-loop episodes: seconds each
 
 
 @pytest.fixture(scope="module")

@@ -62,17 +62,15 @@ def random_state(rng, n=7):
 
 
 @settings(max_examples=200)
-@given(seed=seeds, speed=st.floats(0.01, 50.0), posture=st.booleans())
-def test_limits_are_never_exceeded(seed, speed, posture):
+@given(seed=seeds, speed=st.floats(0.01, 50.0))
+def test_limits_are_never_exceeded(seed, speed):
     rng = np.random.default_rng(seed)
     n = int(rng.integers(6, 9))
     J = well_conditioned(rng, 6, n, sigma=(0.01, 2.0))
     q, q_min, q_max, v_max = random_state(rng, n)
     v = rng.normal(size=6) * speed
     dt = 0.05
-    sol = ik.solve_joint_velocities(J, v, q, q_min, q_max, v_max, dt,
-                                    q_posture=rng.uniform(q_min, q_max) if posture else None,
-                                    posture_gain=5.0)
+    sol = ik.solve_joint_velocities(J, v, q, q_min, q_max, v_max, dt)
     assert np.all(np.abs(sol.qdot) <= v_max + 1e-12)
     q_next = q + sol.qdot * dt
     assert np.all(q_next >= q_min - 1e-12) and np.all(q_next <= q_max + 1e-12)
@@ -109,35 +107,6 @@ def test_redundant_joints_take_over_from_a_saturated_one():
                                     np.ones(3), 0.05)
     assert sol.task_scale == 1.0 and sol.saturated.tolist() == [True, False, False]
     np.testing.assert_allclose(sol.qdot, [0.0, 0.4, 0.1], atol=1e-12)
-
-
-@settings(max_examples=100)
-@given(seed=seeds, n=st.integers(7, 9))
-def test_posture_term_does_not_change_the_task_velocity(seed, n):
-    rng = np.random.default_rng(seed)
-    J = well_conditioned(rng, 6, n)
-    q_min, q_max, v_max = -np.full(n, 3.0), np.full(n, 3.0), np.full(n, 2.0)
-    q = rng.uniform(-1.0, 1.0, n)
-    v = rng.normal(size=6) * 0.1
-    plain = ik.solve_joint_velocities(J, v, q, q_min, q_max, v_max, 0.05)
-    with_posture = ik.solve_joint_velocities(J, v, q, q_min, q_max, v_max, 0.05,
-                                             q_posture=rng.uniform(-2.0, 2.0, n),
-                                             posture_gain=2.0)
-    assert plain.task_scale == with_posture.task_scale == 1.0
-    np.testing.assert_allclose(J @ with_posture.qdot, J @ plain.qdot, atol=1e-9)
-    np.testing.assert_allclose(J @ with_posture.qdot, v, atol=1e-9)
-    null = with_posture.qdot - plain.qdot
-    assert np.linalg.norm(null) > 1e-6  # it did something
-    np.testing.assert_allclose(J @ null, 0.0, atol=1e-9)
-
-
-def test_posture_pulls_towards_the_posture_when_there_is_no_task():
-    J = np.array([[1.0, 1.0, 0.0]])
-    q = np.zeros(3)
-    sol = ik.solve_joint_velocities(J, [0.0], q, -np.ones(3), np.ones(3), np.ones(3), 0.05,
-                                    q_posture=[0.2, 0.0, -0.3], posture_gain=1.0)
-    # the (1, -1, 0) / 2 and (0, 0, 1) components of the pull survive
-    np.testing.assert_allclose(sol.qdot, [0.1, -0.1, -0.3], atol=1e-12)
 
 
 def test_unlimited_joints_and_bad_arguments():

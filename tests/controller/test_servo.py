@@ -11,9 +11,10 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from controller import servo
+from conventions import Intrinsics
 
-F = servo.focal_length_px()
-CU, CV = servo.principal_point()
+INTR = Intrinsics(320, 240, 60.0)  # the hand-eye camera
+F, CU, CV = INTR.f, INTR.cu, INTR.cv
 
 
 # --- an independent pinhole projection of a 3-D line --------------------------------------------
@@ -24,7 +25,7 @@ def project_point(p):
 
 
 def project_line(point, direction):
-    """(θ deg, λ px) of the 3-D line by CONVENTIONS §1, from two projected points of it."""
+    """(θ deg, λ px) of the 3-D line by docs/CONVENTIONS.md §1, from two projected points of it."""
     ua, va = project_point(point)
     ub, vb = project_point(point + 0.05 * direction)
     du, dv = ub - ua, vb - va
@@ -102,9 +103,9 @@ twists = st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6).map(np.array).fi
 
 # --- (θ, λ) <-> (ρ, θ_v) --------------------------------------------------------------------------
 
-@given(rho=st.floats(-1.0, 1.0), theta_v=st.floats(-1.5, 1.5))
-def test_visp_line_seen_through_pixels_gives_theta_equal_and_lambda_minus_f_rho_over_cos(rho,
-                                                                                       theta_v):
+def pixel_line_of_visp(rho, theta_v):
+    """(θ deg, λ px) by docs/CONVENTIONS.md §1 of ViSP's normalised line x cos th + y sin th = rho,
+    from two of its points seen through the pinhole (independent of controller.servo)."""
     c, s = math.cos(theta_v), math.sin(theta_v)
     foot = np.array([rho * c, rho * s])
     d = np.array([-s, c])
@@ -114,27 +115,34 @@ def test_visp_line_seen_through_pixels_gives_theta_equal_and_lambda_minus_f_rho_
         du, dv = -du, -dv
     theta_deg = math.degrees(math.atan2(-du, dv))
     u_star = (CU + F * a[0]) + (CV - (CV + F * a[1])) * du / dv
-    lam = CU - u_star
+    return theta_deg, CU - u_star
+
+
+@given(rho=st.floats(-1.0, 1.0), theta_v=st.floats(-1.5, 1.5))
+def test_visp_line_seen_through_pixels_gives_theta_equal_and_lambda_minus_f_rho_over_cos(rho,
+                                                                                       theta_v):
+    theta_deg, lam = pixel_line_of_visp(rho, theta_v)
     assert theta_deg == pytest.approx(math.degrees(theta_v), abs=1e-9)
-    assert lam == pytest.approx(-F * rho / c, rel=1e-9, abs=1e-7)
-    got = servo.rho_theta_to_line(rho, theta_v, F)
-    assert got == pytest.approx((theta_deg, lam), rel=1e-9, abs=1e-7)
+    assert lam == pytest.approx(-F * rho / math.cos(theta_v), rel=1e-9, abs=1e-7)
+    assert servo.line_to_rho_theta(theta_deg, lam, F) == pytest.approx((rho, theta_v), rel=1e-9,
+                                                                       abs=1e-9)
 
 
 @given(theta_deg=st.floats(-89.0, 89.0), lam=st.floats(-2000.0, 2000.0))
 def test_theta_lambda_round_trip(theta_deg, lam):
     rho, th = servo.line_to_rho_theta(theta_deg, lam, F)
-    assert servo.rho_theta_to_line(rho, th, F) == pytest.approx((theta_deg, lam), rel=1e-9,
-                                                                abs=1e-8)
+    assert -math.pi / 2 < th < math.pi / 2
+    assert pixel_line_of_visp(rho, th) == pytest.approx((theta_deg, lam), rel=1e-9, abs=1e-7)
 
 
 @given(rho=st.floats(-1.0, 1.0), theta_v=st.floats(-1.55, 1.55), turns=st.integers(-3, 3))
-def test_rho_theta_round_trip_through_any_half_turn(rho, theta_v, turns):
-    # (rho, th) and ((-1)^k rho, th + k pi) are the same line: same (θ, λ)
-    same = servo.rho_theta_to_line((-1) ** turns * rho, theta_v + turns * math.pi, F)
-    assert same == pytest.approx(servo.rho_theta_to_line(rho, theta_v, F), rel=1e-9, abs=1e-7)
-    back = servo.line_to_rho_theta(*same, F)
-    assert back == pytest.approx((rho, theta_v), rel=1e-9, abs=1e-9)
+def test_any_half_turn_of_a_visp_line_comes_back_in_the_canonical_range(rho, theta_v, turns):
+    # (rho, th) and ((-1)^k rho, th + k pi) are the same line: the same (θ, λ), and
+    # line_to_rho_theta gives back the form with th in (-pi/2, pi/2)
+    same = pixel_line_of_visp((-1) ** turns * rho, theta_v + turns * math.pi)
+    assert same == pytest.approx(pixel_line_of_visp(rho, theta_v), rel=1e-9, abs=1e-6)
+    assert servo.line_to_rho_theta(*same, F) == pytest.approx((rho, theta_v), rel=1e-9,
+                                                              abs=1e-9)
 
 
 def test_conversions_are_vectorised():
@@ -142,7 +150,8 @@ def test_conversions_are_vectorised():
     lam = np.array([10.0, -50.0, 120.0])
     rho, th = servo.line_to_rho_theta(theta, lam, F)
     assert rho.shape == th.shape == (3,)
-    np.testing.assert_allclose(servo.rho_theta_to_line(rho, th, F), (theta, lam), atol=1e-9)
+    for k in range(3):
+        assert (rho[k], th[k]) == servo.line_to_rho_theta(float(theta[k]), float(lam[k]), F)
 
 
 # --- interaction matrices against finite differences ---------------------------------------------
@@ -216,17 +225,20 @@ def test_frontal_closed_form(theta_deg, lam, d):
 
 def test_aligned_wire_matrix_is_simple():
     # λ = 0, θ = 0: dλ/dt = f/Z v_x + f w_y, dθ/dt = -w_z, dd/dt = -v_z
-    task = servo.WireServoTask(depth_target_m=0.08)
+    task = servo.WireServoTask(depth_target_m=0.08, f=F)
     L = task.jacobian(0.0, 0.0, 0.2)
     np.testing.assert_allclose(L, [[F / 0.2, 0, 0, 0, F, 0], [0, 0, 0, 0, 0, -1],
                                    [0, 0, -1, 0, 0, 0]], atol=1e-12)
     np.testing.assert_allclose(task.error(10.0, -5.0, 0.2), [-5.0, math.radians(10.0), 0.12])
 
 
-def test_focal_length_and_depth_from_width():
-    assert servo.focal_length_px() == pytest.approx(207.846, abs=1e-3)
-    assert servo.principal_point() == (159.5, 119.5)
-    assert servo.depth_from_width(F * 0.016 / 0.2, F) == pytest.approx(0.2)
+def test_task_matrix_scales_with_the_focal_length():
+    # λ is in px: its row scales with f; θ's row (rad) and the distance row do not depend on f
+    # at the same normalised line (λ / f fixed)
+    a = servo.WireServoTask(depth_target_m=0.08, f=F).jacobian(12.0, 30.0, 0.2)
+    b = servo.WireServoTask(depth_target_m=0.08, f=2 * F).jacobian(12.0, 60.0, 0.2)
+    np.testing.assert_allclose(b[0], 2 * a[0], rtol=1e-12)
+    np.testing.assert_allclose(b[1:], a[1:], rtol=1e-12, atol=1e-15)
 
 
 def test_bad_arguments_are_named():
@@ -234,53 +246,51 @@ def test_bad_arguments_are_named():
         servo.line_interaction_matrix(0.0, 0.0, -0.1, F)
     with pytest.raises(ValueError, match="theta_deg"):
         servo.line_interaction_matrix(90.0, 0.0, 0.1, F)
-    with pytest.raises(ValueError, match="jacobian must have shape"):
-        servo.ibvs_twist(np.zeros(3), np.zeros((3, 5)))
-    with pytest.raises(ValueError, match="twist_weights"):
-        servo.ibvs_twist(np.zeros(1), np.ones((1, 6)), twist_weights=[1, 1, 1, 0, 1, 1])
     with pytest.raises(ValueError, match="plane passes through the camera centre"):
         servo.rho_theta_interaction_matrix(0.1, 0.2, [1.0, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="plane must have shape"):
+        servo.rho_theta_interaction_matrix(0.1, 0.2, [1.0, 0.0, 1.0])
+    with pytest.raises(TypeError, match="f"):
+        servo.WireServoTask(depth_target_m=0.08)  # the focal length has no default
+    with pytest.raises(ValueError, match="f must be > 0"):
+        servo.WireServoTask(depth_target_m=0.08, f=0.0)
+    with pytest.raises(ValueError, match="depth_target_m must be > 0"):
+        servo.WireServoTask(depth_target_m=-0.08, f=F)
 
 
-# --- the IBVS law ---------------------------------------------------------------------------------
+# --- the servo law on the task: a free-flying camera ----------------------------------------------
+
+LOCK_TILT = np.array([True, True, True, False, False, True])  # w_x and w_y locked
+MAX_LINEAR_MPS, MAX_ANGULAR_RPS = 0.15, 1.0
+
 
 def random_task_matrix(rng):
     theta_deg, lam, d = rng.uniform(-35, 35), rng.uniform(-120, 120), rng.uniform(0.12, 0.3)
-    task = servo.WireServoTask(depth_target_m=0.08)
+    task = servo.WireServoTask(depth_target_m=0.08, f=F)
     return task.error(theta_deg, lam, d), task.jacobian(theta_deg, lam, d)
 
 
-def test_unsaturated_law_decouples_the_features():
+def test_the_three_features_can_be_driven_with_and_without_tilting():
+    # (λ, θ, d) are independent in every start the env draws: full row rank on all six axes and
+    # on the four that keep the optical axis's direction (what the grasp controller uses)
     rng = np.random.default_rng(1)
-    for _ in range(20):
-        e, L = random_task_matrix(rng)
-        gain = np.array([1.0, 2.0, 0.5])
-        v = servo.ibvs_twist(e, L, gain, max_linear_mps=None, max_angular_rps=None)
-        np.testing.assert_allclose(L @ v, -gain * e, rtol=1e-9, atol=1e-9)
-        # row units do not matter: λ in px or normalised gives the same twist
-        s = np.diag([1.0 / F, 180.0 / math.pi, 1000.0])
-        v2 = servo.ibvs_twist(s @ e, s @ L, gain, max_linear_mps=None, max_angular_rps=None)
-        np.testing.assert_allclose(v2, v, rtol=1e-9, atol=1e-12)
-        # small damping is close to the pseudo-inverse
-        v3 = servo.ibvs_twist(e, L, gain, damping=1e-4, max_linear_mps=None,
-                              max_angular_rps=None)
-        np.testing.assert_allclose(v3, v, rtol=1e-3, atol=1e-6)
+    for _ in range(50):
+        _, L = random_task_matrix(rng)
+        for cols in (np.ones(6, bool), LOCK_TILT):
+            s = np.linalg.svd(L[:, cols] / np.linalg.norm(L[:, cols], axis=1)[:, None],
+                              compute_uv=False)
+            assert s[-1] > 0.05 * s[0], s
 
 
-def test_locked_axes_stay_still_and_saturation_keeps_direction():
-    rng = np.random.default_rng(2)
-    for _ in range(20):
-        e, L = random_task_matrix(rng)
-        weights = [1, 1, 1, np.inf, np.inf, 1]
-        v = servo.ibvs_twist(e, L, 1.0, twist_weights=weights, max_linear_mps=None,
-                             max_angular_rps=None)
-        assert v[3] == 0.0 and v[4] == 0.0
-        np.testing.assert_allclose(L @ v, -e, rtol=1e-9, atol=1e-9)
-        vs = servo.ibvs_twist(e, L, 1.0, max_linear_mps=0.01, max_angular_rps=0.05)
-        assert np.linalg.norm(vs[:3]) <= 0.01 + 1e-12
-        assert np.linalg.norm(vs[3:]) <= 0.05 + 1e-12
-        vf = servo.ibvs_twist(e, L, 1.0, max_linear_mps=None, max_angular_rps=None)
-        np.testing.assert_allclose(vs / np.linalg.norm(vs), vf / np.linalg.norm(vf), atol=1e-12)
+def ibvs_twist(error, L, free=None):
+    """The textbook law ``v = -pinv(L) e`` on the free axes, scaled as a whole to the speed
+    limits (written here, not taken from the controller)."""
+    free = np.ones(6, bool) if free is None else free
+    v = np.zeros(6)
+    v[free] = -np.linalg.pinv(L[:, free]) @ error
+    scale = min(1.0, MAX_LINEAR_MPS / max(np.linalg.norm(v[:3]), 1e-300),
+                MAX_ANGULAR_RPS / max(np.linalg.norm(v[3:]), 1e-300))
+    return v * scale
 
 
 def wire_from_features(theta_deg, lam, d, tilt_deg):
@@ -296,12 +306,12 @@ def wire_from_features(theta_deg, lam, d, tilt_deg):
     return point, direction
 
 
-def run_free_camera(rng, *, depth_target, dt=0.05, max_steps=300, twist_weights=None):
+def run_free_camera(rng, *, depth_target, dt=0.05, max_steps=300, free=None):
     theta0 = rng.uniform(-35.0, 35.0)
     lam0 = rng.uniform(-120.0, 120.0)
     d0 = rng.uniform(0.12, 0.3)
     point_w, direction_w = wire_from_features(theta0, lam0, d0, rng.uniform(-5.0, 5.0))
-    task = servo.WireServoTask(depth_target_m=depth_target)
+    task = servo.WireServoTask(depth_target_m=depth_target, f=F)
     T_world_camera = pin.SE3.Identity()
     for step in range(max_steps):
         R, p = T_world_camera.rotation, T_world_camera.translation
@@ -310,34 +320,22 @@ def run_free_camera(rng, *, depth_target, dt=0.05, max_steps=300, twist_weights=
         d = distance_to_line(point, direction)
         if abs(lam) < 1.0 and abs(theta_deg) < 0.5 and abs(d - depth_target) < 0.002:
             return step, point, direction
-        v_camera = servo.ibvs_twist(task.error(theta_deg, lam, d), task.jacobian(theta_deg, lam, d),
-                                    gain=1.0, twist_weights=twist_weights)
+        v_camera = ibvs_twist(task.error(theta_deg, lam, d), task.jacobian(theta_deg, lam, d),
+                              free)
         T_world_camera = T_world_camera * pin.exp6(pin.Motion(v_camera * dt))
     return None, point, direction
 
 
-@pytest.mark.parametrize("twist_weights", [None, [1, 1, 1, np.inf, np.inf, 1]],
-                         ids=["all-axes", "no-tilt"])
-def test_closed_loop_free_camera_converges_from_random_starts(twist_weights):
+@pytest.mark.parametrize("free", [None, LOCK_TILT], ids=["all-axes", "no-tilt"])
+def test_closed_loop_free_camera_converges_from_random_starts(free):
     rng = np.random.default_rng(20240605)
     steps = []
     for _ in range(20):
-        step, point, direction = run_free_camera(rng, depth_target=0.08,
-                                                 twist_weights=twist_weights)
+        step, point, direction = run_free_camera(rng, depth_target=0.08, free=free)
         if step is not None:
             steps.append(step)
-            if twist_weights is not None:
+            if free is not None:
                 # no w_x, w_y: the wire's tilt out of the image plane is the start's (<= 5 deg)
                 assert abs(math.degrees(math.asin(abs(direction[2])))) <= 5.0 + 1e-6
     assert len(steps) >= 19, f"converged {len(steps)} of 20"
     assert max(steps) <= 300
-
-
-@pytest.mark.parametrize("module", ["controller.servo", "controller.ik", "controller.tracking"])
-def test_every_public_name_resolves(module):
-    import importlib
-
-    mod = importlib.import_module(module)
-    missing = [name for name in mod.__all__ if not hasattr(mod, name)]
-    assert not missing
-    assert sorted(mod.__all__) == list(mod.__all__)

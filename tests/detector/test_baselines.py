@@ -1,96 +1,15 @@
-"""The vision baselines (issue 4): hough, hog-svm, lbp-fcm behind AHSL's interface."""
+"""The vision baselines' own parts (hough, hog-svm, lbp-fcm); what they share with AHSL is in
+test_vision_methods.py."""
 
 import math
 
+import cv2
 import numpy as np
 import pytest
-from conftest import BAD_IMAGES, draw_frame, drawn_samples  # noqa: I001
+from conftest import draw_frame  # noqa: I001
 
 import detector
-from detector.baselines import hogsvm, lbpfcm
-
-WIRE_FRAMES = [(-28, 40, False, 11), (30, -70, False, 12), (5, 60, True, 13), (-12, 15, False, 14)]
-
-
-@pytest.fixture(scope="module")
-def hog_svm():
-    """A HOG + SVM detector trained on a few drawn frames (truth given for the thresholds)."""
-    specs = [(-20, 30, True), (10, -40, False), (35, 0, True), (-5, 70, False), (0, -10, True),
-             (25, 50, False)]  # fmt: skip
-    samples = drawn_samples(specs, np.random.default_rng(7))
-    return detector.train_hog_svm(samples, rng=0)
-
-
-@pytest.fixture(scope="module", params=["hough", "hog-svm", "lbp-fcm"])
-def baseline(request, hog_svm):
-    if request.param == "hough":
-        return detector.HoughDetector()
-    if request.param == "lbp-fcm":
-        return detector.LbpFcmDetector()
-    return hog_svm
-
-
-def test_names_follow_conventions(baseline):
-    assert baseline.name in ("hough", "hog-svm", "lbp-fcm")
-    for name in detector.baselines.__all__:
-        assert hasattr(detector.baselines, name)
-
-
-@pytest.mark.parametrize("th,lam,bright,seed", WIRE_FRAMES)
-def test_finds_clean_wire(baseline, th, lam, bright, seed):
-    img, _, label = draw_frame(th, lam, rng=seed, bright=bright)
-    d = baseline.detect(img)
-    assert d.found, baseline.name
-    assert abs(d.theta_deg - th) <= 3 and abs(d.lambda_px - lam) <= 5, (d.theta_deg, d.lambda_px)
-    assert detector.is_correct(d.found, d.theta_deg, d.lambda_px, label)
-    assert d.endpoints_uv.shape == (2, 2)
-    assert d.centres_uv.shape == (d.n_positives, 2) and d.inliers.shape == (d.n_positives,)
-    assert d.n_inliers == int(d.inliers.sum())
-
-
-@pytest.mark.parametrize("seed", [77, 78, 79])
-def test_no_wire_frame(baseline, seed):
-    img, _, _ = draw_frame(rng=seed, has_wire=False)
-    d = baseline.detect(img)
-    assert not d.found and d.theta_deg == 0 and d.lambda_px == 1000
-
-
-def test_constant_image_is_no_wire(baseline):
-    for value in (0, 128, 255):
-        d = baseline.detect(np.full((240, 320), value, np.uint8))
-        assert not d.found and d.lambda_px == 1000 and d.theta_deg == 0
-
-
-def test_grey_colour_float_agree(baseline):
-    img, _, _ = draw_frame(8, 12, rng=5, bright=False)
-    grey = img[:, :, 0]
-    a, b = baseline.detect(img), baseline.detect(grey)
-    c = baseline.detect(grey.astype(np.float64) / 255.0)
-    assert a.found
-    assert (a.theta_deg, a.lambda_px) == (b.theta_deg, b.lambda_px) == (c.theta_deg, c.lambda_px)
-
-
-def test_same_rng_same_answer(baseline):
-    img, _, _ = draw_frame(-18, 25, rng=3, bright=False)
-    a, b = baseline.detect(img, rng=4), baseline.detect(img, rng=4)
-    assert (a.found, a.theta_deg, a.lambda_px) == (b.found, b.theta_deg, b.lambda_px)
-
-
-@pytest.mark.parametrize(
-    "bad,words",
-    BAD_IMAGES,
-)
-def test_bad_images(baseline, bad, words):
-    with pytest.raises(detector.DetectorError) as exc:
-        baseline.detect(bad)
-    assert words in str(exc.value)
-
-
-def test_patch_baselines_need_one_patch(hog_svm):
-    for det in (hog_svm, detector.LbpFcmDetector()):
-        with pytest.raises(detector.DetectorError, match="smaller"):
-            det.detect(np.zeros((8, 8), np.uint8))
-    assert not detector.HoughDetector().detect(np.zeros((8, 8), np.uint8)).found
+from detector.baselines import lbpfcm
 
 
 def test_unknown_parameters_are_named():
@@ -150,46 +69,6 @@ def test_vectorised_hog_equals_skimage():
             np.testing.assert_allclose(ours[k], ref, atol=1e-6, rtol=0)
 
 
-def test_hog_svm_save_load_identical(hog_svm, tmp_path):
-    path = hog_svm.save(tmp_path / "hog.npz")
-    again = detector.load_hog_svm(path)
-    assert again.params == hog_svm.params and again.name == "hog-svm"
-    for k in range(3):
-        img, _, _ = draw_frame(7 * k - 5, 15 * k - 10, rng=40 + k, bright=bool(k % 2))
-        a, b = hog_svm.detect(img), again.detect(img)
-        assert (a.found, a.theta_deg, a.lambda_px) == (b.found, b.theta_deg, b.lambda_px)
-        np.testing.assert_array_equal(a.centres_uv, b.centres_uv)
-    with np.load(path, allow_pickle=False) as z:
-        import json
-
-        meta = json.loads(str(z["metadata"][()]))
-    assert meta["method"] == "hog-svm" and meta["format"] == "wiregrasp-detector"
-    assert meta["params"]["min_inliers"] == hog_svm.params.min_inliers
-
-
-def test_bad_hog_svm_model_files(hog_svm, trained, tmp_path):
-    with pytest.raises(detector.DetectorError, match="does not exist"):
-        detector.load_hog_svm(tmp_path / "missing.npz")
-    junk = tmp_path / "junk.npz"
-    junk.write_bytes(np.random.default_rng(0).bytes(2000))
-    with pytest.raises(detector.DetectorError, match="junk.npz"):
-        detector.load_hog_svm(junk)
-    good = hog_svm.save(tmp_path / "good.npz").read_bytes()
-    cut = tmp_path / "cut.npz"
-    cut.write_bytes(good[: len(good) // 2])
-    with pytest.raises(detector.DetectorError, match="cut.npz"):
-        detector.load_hog_svm(cut)
-    ahsl = trained.save(tmp_path / "ahsl.npz")
-    with pytest.raises(detector.DetectorError, match="not 'hog-svm'"):
-        detector.load_hog_svm(ahsl)
-    with pytest.raises(detector.DetectorError, match="not 'ahsl'"):
-        detector.load(tmp_path / "good.npz")
-    arr = tmp_path / "bare.npy"
-    np.save(arr, np.zeros(3))
-    with pytest.raises(detector.DetectorError, match="bare .npy"):
-        detector.load_hog_svm(arr)
-
-
 def test_hog_svm_training_input_checks():
     img, mask, label = draw_frame(0, 0, rng=2)
     boxes, labels = detector.sample_boxes(mask, 12, n_pos=10, n_neg=10, rng=0)
@@ -232,6 +111,8 @@ def test_texture_features_against_direct_computation():
     boxes = detector.grid_boxes(240, 320, 12)[::97]
     X = lbpfcm.texture_features(gray, boxes, det.params)
     codes = detector.lbp(gray, 8, 1)
+    # OpenCV's Canny on the blurred frame, the share of edge pixels counted patch by patch
+    edges = cv2.Canny(cv2.GaussianBlur(gray, (5, 5), 1.4), 50.0, 150.0, L2gradient=True) > 0
 
     def entropy(values, n):
         p = np.bincount(values.ravel(), minlength=n) / values.size
@@ -243,14 +124,8 @@ def test_texture_features_against_direct_computation():
         assert X[k, 0] == pytest.approx(entropy(q, 16))
         assert X[k, 1] == pytest.approx(entropy(q[:, :-1] * 16 + q[:, 1:], 256))
         assert X[k, 3] == pytest.approx(entropy(codes[r : r + 12, c : c + 12].astype(int), 10))
-        assert 0.0 <= X[k, 2] <= 1.0
-
-
-def test_module_docstrings_name_their_parameters():
-    for mod, names in ((hogsvm, ("orientations", "pixels_per_cell", "cells_per_block")),
-                       (lbpfcm, tuple(lbpfcm.DEFAULTS)[:2])):  # fmt: skip
-        for name in names:
-            assert name in mod.__doc__
+        assert X[k, 2] == pytest.approx(edges[r : r + 12, c : c + 12].mean())
+    assert (X[:, 2] > 0).any() and (X[:, 2] == 0).any()  # edges in some patches, not all
 
 
 def test_make_baseline(hog_svm, tmp_path):

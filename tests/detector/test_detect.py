@@ -1,96 +1,28 @@
-import numpy as np
+"""AHSL's own parts: the bundled model, training input checks, the metrics, the bench and the
+no-wire thresholds (what every vision method shares is in test_vision_methods.py)."""
+
+import math
+
 import pytest
-from conftest import BAD_IMAGES, draw_frame  # noqa: I001
+from conftest import draw_frame
 
 import detector
 
 
-@pytest.mark.parametrize("th,lam,bright", [(12, -25, True), (-28, 40, False), (30, -70, False)])
-def test_detects_held_out_wire(trained, th, lam, bright):
-    img, _, label = draw_frame(th, lam, rng=th + 1000, bright=bright)
-    d = trained.detect(img)
-    assert d.found
-    assert abs(d.theta_deg - th) <= 3 and abs(d.lambda_px - lam) <= 5
-    assert d.n_inliers >= trained.params.min_inliers
-    assert d.centres_uv.shape == (d.n_positives, 2) and d.endpoints_uv.shape == (2, 2)
-    assert detector.is_correct(d.found, d.theta_deg, d.lambda_px, label)
-
-
-def test_no_wire_frame(trained):
-    img, _, _ = draw_frame(rng=77, has_wire=False)
-    d = trained.detect(img)
-    assert not d.found and d.theta_deg == 0 and d.lambda_px == 1000
-
-
-def test_grey_colour_and_float_agree(trained):
-    img, _, _ = draw_frame(8, 12, rng=5)
-    grey = img[:, :, 0]
-    a, b = trained.detect(img), trained.detect(grey)
-    c = trained.detect(grey.astype(np.float64) / 255.0)
-    assert a.found and (a.theta_deg, a.lambda_px) == (b.theta_deg, b.lambda_px)
-    assert (c.theta_deg, c.lambda_px) == (b.theta_deg, b.lambda_px)
-
-
-def test_constant_image_is_no_wire(trained):
-    d = trained.detect(np.full((240, 320), 128, np.uint8))
-    assert not d.found and d.lambda_px == 1000
-
-
-@pytest.mark.parametrize(
-    "bad,words",
-    [*BAD_IMAGES, (np.zeros((8, 8), np.uint8), "smaller")],
-)
-def test_bad_images(trained, bad, words):
-    with pytest.raises(detector.DetectorError, match=None) as exc:
-        trained.detect(bad)
-    assert words in str(exc.value)
-    assert isinstance(exc.value, ValueError)
-
-
-def test_save_load_identical(trained, tmp_path):
-    path = trained.save(tmp_path / "m.npz")
-    again = detector.load(path)
-    assert again.params == trained.params
-    for k in range(3):
-        img, _, _ = draw_frame(5 * k, 10 * k, rng=k)
-        a, b = trained.detect(img), again.detect(img)
-        assert (a.found, a.theta_deg, a.lambda_px) == (b.found, b.theta_deg, b.lambda_px)
-    # np.load without pickles works on it
-    with np.load(path, allow_pickle=False) as z:
-        assert "metadata" in z.files
-
-
-def test_bad_model_files(tmp_path):
-    with pytest.raises(detector.DetectorError, match="does not exist"):
-        detector.load(tmp_path / "missing.npz")
-    junk = tmp_path / "junk.npz"
-    junk.write_bytes(np.random.default_rng(0).bytes(2000))
-    with pytest.raises(detector.DetectorError, match="junk.npz"):
-        detector.load(junk)
-    foreign = tmp_path / "foreign.npz"
-    np.savez(foreign, a=np.arange(3))
-    with pytest.raises(detector.DetectorError, match="foreign.npz"):
-        detector.load(foreign)
-    npy = tmp_path / "arr.npy"
-    np.save(npy, np.arange(3))
-    with pytest.raises(detector.DetectorError, match="arr.npy"):
-        detector.load(npy)
-
-
-def test_truncated_model(trained, tmp_path):
-    path = trained.save(tmp_path / "m.npz")
-    data = path.read_bytes()
-    path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(detector.DetectorError, match="m.npz"):
-        detector.load(path)
-
-
-def test_missing_bundled_model_says_train(monkeypatch, tmp_path):
-    import detector.core as core
-
-    monkeypatch.setattr(core, "default_model_path", lambda: tmp_path / "none.npz")
-    with pytest.raises(detector.DetectorError, match="wiregrasp train"):
+def test_missing_bundled_model_says_reinstall(monkeypatch, tmp_path):
+    monkeypatch.setattr(detector.core, "bundled_model_path", lambda method: tmp_path / "none.npz")
+    with pytest.raises(detector.DetectorError, match="reinstall wiregrasp"):
         detector.load()
+
+
+def test_bundled_models_load():
+    ahsl = detector.load()
+    assert ahsl.name == "ahsl" and ahsl.params.beta == pytest.approx(0.2)
+    assert ahsl.training  # the model records how it was trained
+    hog = detector.load_hog_svm(detector.bundled_model_path("hog-svm"))
+    assert hog.name == "hog-svm"
+    with pytest.raises(detector.DetectorError, match="hough"):
+        detector.bundled_model_path("hough")  # not a trained method
 
 
 def test_training_input_errors():
@@ -104,16 +36,54 @@ def test_training_input_errors():
         detector.train([(img, boxes, labels)], filter="median")
 
 
-def test_evaluate_and_bench(trained):
+def test_evaluate_counts_every_kind_of_answer():
+    # a stub detector with one answer of each kind, so every count is known beforehand
+    wire = {"has_wire": 1, "theta_deg": 10.0, "lambda_px": 20.0}
+    none = {"has_wire": 0, "theta_deg": 0.0, "lambda_px": 1000.0}
+    frames = [  # (answer given as the "image", label)
+        (detector.Detection(True, 12.0, 24.0), {**wire, "light_bucket": "harsh"}),  # correct
+        (detector.Detection(True, 89.0, 20.0), {**wire, "theta_deg": -89.5,  # 1.5 deg: correct
+                                                "light_bucket": "harsh"}),
+        (detector.Detection(True, 10.0, 40.0), {**wire, "light_bucket": "low sun"}),  # wrong
+        (detector.Detection(False), {**wire, "light_bucket": "low sun"}),  # miss
+        (detector.Detection(False), {**none, "light_bucket": "harsh"}),  # correct
+        (detector.Detection(True, 0.0, 0.0), {**none, "light_bucket": "harsh"}),  # false alarm
+    ]
+    res = detector.evaluate(lambda d: d, frames, method="stub")
+    assert res["method"] == "stub" and res["n"] == 6 and res["correct"] == 3
+    assert res["accuracy"] == pytest.approx(0.5)
+    assert (res["misses"], res["wrong_line"], res["false_alarms"]) == (1, 1, 1)
+    assert res["wire"] == {"n": 4, "correct": 2, "accuracy": 0.5}
+    assert res["no_wire"] == {"n": 2, "correct": 1, "accuracy": 0.5}
+    assert res["by_light_bucket"] == {"harsh": {"n": 4, "correct": 3, "accuracy": 0.75},
+                                      "low sun": {"n": 2, "correct": 0, "accuracy": 0.0}}
+    assert res["mean_abs_dtheta_deg"] == pytest.approx((2.0 + 1.5 + 0.0) / 3)
+    assert res["mean_abs_dlambda_px"] == pytest.approx((4.0 + 0.0 + 20.0) / 3)
+    assert math.isfinite(res["ms_per_frame"]) and res["ms_per_frame"] >= 0
+
+
+def test_evaluate_scores_the_trained_detector(trained):
     frames = [draw_frame(10, 20, rng=3)[::2], draw_frame(rng=4, has_wire=False)[::2]]
-    frames = [(f[0], f[1]) for f in frames]
-    res = detector.evaluate(trained.detect, frames)
-    for key in ("method", "n", "correct", "accuracy", "ms_per_frame", "by_light_bucket"):
-        assert key in res
-    assert res["n"] == 2 and res["accuracy"] == 1.0
-    out = detector.run_bench([f[0] for f in frames], trained, rng=0, repeat=1, reference_frames=1)
-    assert out["patch_label_agreement"] >= 0.99 and out["speedup"] > 1
-    assert "frames/s" in out["table"]
+    res = detector.evaluate(trained.detect, [(f[0], f[1]) for f in frames])
+    assert res["n"] == 2 and res["correct"] == 2 and res["accuracy"] == 1.0
+
+
+def test_bench_reports_its_figures_on_one_frame(trained):
+    # speed is for `wiregrasp bench`; here: the figures are there, finite, positive and agree
+    img = draw_frame(10, 20, rng=3)[0]
+    out = detector.run_bench([img], trained, rng=0, repeat=1, reference_frames=1)
+    for key in ("fast_fps", "fast_ms_per_frame", "reference_fps", "reference_ms_per_frame",
+                "speedup", "hough_fps", "hough_ms_per_frame"):
+        assert math.isfinite(out[key]) and out[key] > 0, key
+    assert out["n_frames"] == 1 and out["size"] == "320x240"
+    assert out["fast_fps"] == pytest.approx(1000.0 / out["fast_ms_per_frame"])
+    assert out["speedup"] == pytest.approx(out["reference_ms_per_frame"]
+                                           / out["fast_ms_per_frame"])
+    # the fast path labels the patches as the per-patch scikit-image / scikit-learn path does
+    assert out["patch_label_agreement"] >= 0.99
+    assert f"{out['fast_fps']:.1f}" in out["table"]
+    with pytest.raises(detector.DetectorError, match="at least one frame"):
+        detector.run_bench([], trained)
 
 
 def test_choose_thresholds():

@@ -60,7 +60,3 @@ def test_patch_count():
     assert len(detector.grid_boxes(240, 320, 12)) == 910
     assert detector.patch_count(240, 320, 20) == len(detector.grid_boxes(240, 320, 20))
 
-
-def test_all_names_resolve():
-    for name in detector.__all__:
-        assert getattr(detector, name) is not None

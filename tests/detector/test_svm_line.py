@@ -1,12 +1,13 @@
 import math
 
 import numpy as np
-from hypothesis import given, settings
+import pytest
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from sklearn.svm import SVC
 
 import detector
-from detector.line import line_endpoints
+from detector.line import centre_edge_pair, line_endpoints
 
 
 def test_fast_decision_equals_sklearn():
@@ -73,3 +74,66 @@ def test_ransac_iterations_and_degenerate():
     assert detector.ransac_iterations() == 11  # eq. 17 with η0 = 0.95, ε = 0.5
     assert not detector.fit_line(np.zeros((1, 2)))
     assert not detector.fit_line(np.ones((5, 2)), rng=0)
+
+
+# -- the loop's line: centred between the two edge bands of a near wire ----------------------
+
+SHAPE = (240, 320)
+
+
+def band(theta_deg, lambda_px, offset_px, n, rng, noise_px=1.0):
+    """``n`` points along the line (θ, λ) shifted ``offset_px`` along its normal (+u side at
+    θ = 0), with a little noise across it."""
+    p, d = detector.line_from_theta_lambda(theta_deg, lambda_px, SHAPE)
+    normal = np.array([d[1], -d[0]])
+    s = rng.uniform(-110, 110, n)
+    return p + s[:, None] * d + (offset_px + rng.normal(0, noise_px, (n, 1))) * normal
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-40, 40), st.floats(-80, 80), st.floats(15, 25), st.integers(0, 2**31 - 1))
+def test_two_parallel_bands_give_their_mid_line(t, la, half_width, seed):
+    # the bands' points lie farther than the RANSAC threshold (9 px) from the mid-line
+    rng = np.random.default_rng(seed)
+    pts = np.vstack([band(t, la, half_width, 25, rng), band(t, la, -half_width, 20, rng)])
+    fit = detector.fit_line(pts, threshold_px=9.0, iterations=200, rng=rng)
+    t1, la1 = detector.theta_lambda_from_line(fit.point, fit.direction, SHAPE)
+    # RANSAC alone takes one band, off the centre (on a few draws in a thousand it takes a
+    # slanted line across both instead, which is not the case at hand)
+    assume(abs(la1 - la) > 0.5 * half_width and abs(t1 - t) < 2.0)
+    got = centre_edge_pair(pts, fit, threshold_px=9.0, iterations=200, rng=rng)
+    t2, la2 = detector.theta_lambda_from_line(got.point, got.direction, SHAPE)
+    assert abs(t2 - t) < 1.0 and abs(la2 - la) < 1.5, (t2, la2)
+    assert got.inliers.all()  # both bands
+
+
+def test_one_band_leaves_the_fit_unchanged():
+    rng = np.random.default_rng(3)
+    pts = np.vstack([band(10, 20, 0, 30, rng), rng.uniform([0, 0], [320, 240], (6, 2))])
+    fit = detector.fit_line(pts, threshold_px=9.0, rng=0)
+    assert centre_edge_pair(pts, fit, threshold_px=9.0, rng=0) is fit
+    no_fit = detector.fit_line(np.zeros((1, 2)))
+    assert centre_edge_pair(np.zeros((1, 2)), no_fit) is no_fit
+
+
+@pytest.mark.parametrize("angle", [15.0, 30.0])
+def test_a_band_at_a_large_angle_is_not_an_edge_pair(angle):
+    rng = np.random.default_rng(4)
+    first = band(0, 0, 0, 30, rng)
+    second = band(angle, -25, 0, 30, rng)  # crosses the centre row 25 px to the right
+    nrm = np.array([1.0, 0.0])  # the first band's normal
+    off = (second - first.mean(axis=0)) @ nrm
+    second = second[(off > 12) & (off < 55)]  # where centre_edge_pair looks for a partner
+    assert len(second) >= 9
+    pts = np.vstack([first, second])
+    fit = detector.fit_line(pts, threshold_px=9.0, rng=0)
+    assert fit.n_inliers >= 30
+    assert centre_edge_pair(pts, fit, threshold_px=9.0, rng=0) is fit
+    # the same second band, parallel, is taken
+    parallel = band(0, -25, 0, len(second), rng)
+    pts = np.vstack([first, parallel])
+    fit = detector.fit_line(pts, threshold_px=9.0, rng=0)
+    got = centre_edge_pair(pts, fit, threshold_px=9.0, rng=0)
+    assert got is not fit
+    t2, la2 = detector.theta_lambda_from_line(got.point, got.direction, SHAPE)
+    assert abs(t2) < 1.0 and abs(la2 - (-12.5)) < 1.5

@@ -1,13 +1,12 @@
 """Data sets on disk: determinism, workers, resume, refusal, bad input, training patches."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import sim.generate as gen
+from conventions import Intrinsics
 from sim.dataset import DatasetError, open_dataset, patch_labels, training_patches
 from sim.generate import generate
 
@@ -36,7 +35,8 @@ def test_layout_and_columns(reference):
     for col in ("sun_elevation_deg", "cloud_cover", "view_psi_deg", "exposure_ev", "obstacle"):
         assert col in header
     m = json.loads((reference / "manifest.json").read_text())
-    assert m["complete"] is True and m["camera_intrinsics"]["fx"] > 200
+    assert m["complete"] is True
+    assert m["camera_intrinsics"] == pytest.approx(Intrinsics(320, 240, 60.0).as_dict())
     img, mask = ds.image(0), ds.mask(0)
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8
     assert set(np.unique(mask)) <= {0, 255}
@@ -130,11 +130,6 @@ def test_training_patches_follow_the_mask(reference):
         assert (labels == -1).sum() >= 10
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "controller.cli", *args],
-                          capture_output=True, text=True, timeout=120)
-
-
 @pytest.mark.parametrize(
     "args, needle",
     [
@@ -149,16 +144,16 @@ def _cli(*args):
         (["nonsense"], "invalid choice"),
     ],
 )
-def test_bad_arguments_exit_2_with_one_line(args, needle, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "controller.cli", *args], capture_output=True,
-                       text=True, timeout=120, cwd=tmp_path)
+def test_bad_arguments_exit_2_with_one_line(refusal, args, needle, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = refusal(*args)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], r.stderr
     assert "Traceback" not in r.stderr
 
 
-def test_cli_refusal_is_one_line(reference):
-    r = _cli("generate", "--set", "B", "--count", str(N), "--seed", "3", "--out", str(reference))
+def test_cli_refusal_is_one_line(cli, reference):
+    r = cli("generate", "--set", "B", "--count", str(N), "--seed", "3", "--out", str(reference))
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "different data set" in r.stderr

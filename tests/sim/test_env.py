@@ -1,12 +1,13 @@
 """The Gymnasium env: checker, determinism, limits, oracle."""
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 import sim
+from sim.env import CONTROL_HZ, HOLD_S, SUCCESS_BONUS
+from sim.scene import ARM_PREFIX
 
 
 @pytest.fixture(scope="module")
@@ -100,5 +101,108 @@ def test_no_mujoco_warnings_over_one_second(env):
     for _ in range(20):
         env.step(np.zeros(env.action_space.shape, np.float32))
     d = env.unwrapped._maker.scene.data
-    assert all(w.number == 0 for w in d.warning)
-    assert mujoco.mj_version() > 0
+    assert all(w.number == 0 for w in d.warning), [w.number for w in d.warning]
+
+
+# -- the success and collision rules -------------------------------------------------------------
+# The rules are the env's: a grasp is a success once it has held HOLD_S with the clamp closed,
+# contact on both jaws and the wire seated; touching an obstacle ends the episode.  Contacts and
+# seating are set per case (the env's private _contacts and _seating), the clamp is really closed.
+
+HOLD_STEPS = round(HOLD_S * CONTROL_HZ)  # 10 control steps
+GOOD = {"groove_contact": True, "clamp_contact": True, "obstacle_contact": False}
+
+
+def _clamp_action(env, sign):
+    u = env.unwrapped
+    names = [u._maker.scene.model.joint(j).name.removeprefix(ARM_PREFIX) for j in u._act_joint]
+    a = np.zeros(env.action_space.shape, np.float32)
+    a[names.index("clamp")] = sign
+    return a
+
+
+def _closed_clamp(env, seed=3):
+    """Reset, then close the clamp in free air (the real physics): the first info with the
+    clamp closed."""
+    env.reset(seed=seed, options={"images": False})
+    close = _clamp_action(env, 1.0)
+    for _ in range(40):
+        *_, info = env.step(close)
+        assert not info["success"]
+        if info["clamp_closed"]:
+            return info
+    raise AssertionError("the clamp did not close in 2 s")
+
+
+def _fake(monkeypatch, env, contacts=GOOD, seat=(1.0, 1.0)):
+    monkeypatch.setattr(env.unwrapped, "_contacts", lambda: dict(contacts))
+    monkeypatch.setattr(env.unwrapped, "_seating", lambda: seat)
+
+
+def test_a_grasp_succeeds_after_holding_for_the_hold_time(env, monkeypatch):
+    _closed_clamp(env)
+    _fake(monkeypatch, env)
+    close = _clamp_action(env, 1.0)
+    for k in range(1, HOLD_STEPS + 1):
+        _, reward, term, trunc, info = env.step(close)
+        assert info["holding_s"] == pytest.approx(k / CONTROL_HZ)
+        assert info["success"] == term == (k == HOLD_STEPS), k
+        assert info["reward_terms"]["success"] == (SUCCESS_BONUS if k == HOLD_STEPS else 0.0)
+        assert not trunc
+    assert reward == pytest.approx(sum(info["reward_terms"].values()))
+
+
+@pytest.mark.parametrize("broken", [
+    {"groove_contact": False}, {"clamp_contact": False}, {"seat_mm": 3.5}, {"seat_deg": 3.5},
+], ids=["no groove contact", "no clamp contact", "3.5 mm off", "3.5 deg off"])
+def test_a_grasp_missing_one_condition_never_succeeds(env, monkeypatch, broken):
+    _closed_clamp(env)
+    contacts = {**GOOD, **{k: v for k, v in broken.items() if k.endswith("contact")}}
+    seat = (broken.get("seat_mm", 1.0), broken.get("seat_deg", 1.0))
+    _fake(monkeypatch, env, contacts, seat)
+    close = _clamp_action(env, 1.0)
+    for _ in range(2 * HOLD_STEPS):
+        _, _, term, _, info = env.step(close)
+        assert not info["success"] and not term and info["holding_s"] == 0.0
+
+
+def test_an_open_clamp_is_no_grasp(env, monkeypatch):
+    env.reset(seed=3, options={"images": False})
+    _fake(monkeypatch, env)
+    for _ in range(2 * HOLD_STEPS):
+        _, _, term, _, info = env.step(_clamp_action(env, -1.0))
+        assert not info["clamp_closed"] and not info["success"] and not term
+
+
+def test_the_hold_must_be_unbroken(env, monkeypatch):
+    _closed_clamp(env)
+    close = _clamp_action(env, 1.0)
+    _fake(monkeypatch, env)
+    for _ in range(HOLD_STEPS - 1):
+        *_, info = env.step(close)
+    _fake(monkeypatch, env, seat=(3.5, 1.0))  # the wire slips out of the groove for one step
+    *_, info = env.step(close)
+    assert info["holding_s"] == 0.0
+    _fake(monkeypatch, env)
+    for k in range(1, HOLD_STEPS + 1):
+        _, _, term, _, info = env.step(close)
+        assert term == info["success"] == (k == HOLD_STEPS)
+
+
+def test_touching_an_obstacle_ends_the_episode_without_success(env, monkeypatch):
+    env.reset(seed=3, options={"images": False})
+    _fake(monkeypatch, env, {**GOOD, "obstacle_contact": True})
+    _, _, term, trunc, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert term and not trunc and not info["success"] and info["obstacle_contact"]
+
+
+def test_a_damper_on_the_gripper_is_a_collision(env):
+    env.reset(seed=3, options={"images": False})
+    u = env.unwrapped
+    sc = u._maker.scene
+    *_, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert not info["obstacle_contact"]  # the start is clear
+    # the Stockbridge damper's clamp box moved onto the gripper's groove
+    sc.model.body_pos[sc.parkable["damper"]] = sc.data.site_xpos[u._groove_site]
+    _, _, term, _, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert info["obstacle_contact"] and term and not info["success"]

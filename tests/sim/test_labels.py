@@ -1,10 +1,16 @@
-"""Ground-truth geometry: θ/λ of CONVENTIONS §1 from a camera pose and the wire's axis."""
+"""Ground-truth geometry: θ/λ of docs/CONVENTIONS.md §1 from a camera pose and the wire's axis."""
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim.labels import Intrinsics, theta_lambda_from_image_line, wire_line_label
+from conventions import Intrinsics
+from sim.labels import (
+    MIN_VISIBLE_PX,
+    oracle_label,
+    theta_lambda_from_image_line,
+    wire_line_label,
+)
 
 INTR = Intrinsics(320, 240, 60.0)
 
@@ -29,7 +35,7 @@ def test_theta_lambda_of_a_pixel_line_round_trips(theta, lam):
     p = np.array([INTR.cu - lam, INTR.cv, 1.0])
     q = p + np.array([-np.sin(t), np.cos(t), 0.0]) * 50
     line = np.cross(p, q)
-    th, la = theta_lambda_from_image_line(line, INTR.cu, INTR.cv)
+    th, la = theta_lambda_from_image_line(line, INTR)
     assert np.isclose(th, theta, atol=1e-7) and np.isclose(la, lam, atol=1e-6)
 
 
@@ -86,3 +92,20 @@ def test_wire_mesh_faces_point_outwards():
     centre = cv[cf].mean(axis=1)
     radial = centre * np.array([0, 1, 1])
     assert np.all(np.einsum("ij,ij->i", face_n, radial) > 0)
+
+
+def test_the_has_wire_rule():
+    lab = wire_line_label(np.eye(4), np.array([0.01, 0, 0.2]), np.array([0, 1.0, 0]), 0.008, INTR)
+    assert lab.in_front and MIN_VISIBLE_PX == 200  # CONVENTIONS §1: 200 visible wire pixels
+    seen = oracle_label(lab, MIN_VISIBLE_PX)
+    assert seen == {"has_wire": 1, "theta_deg": lab.theta_deg, "lambda_px": lab.lambda_px,
+                    "width_px": lab.width_px}
+    assert seen["lambda_px"] < 0  # right of centre
+    none = {"has_wire": 0, "theta_deg": 0.0, "lambda_px": 1000.0, "width_px": 0.0}
+    assert oracle_label(lab, MIN_VISIBLE_PX - 1) == none  # too little of it in view
+    behind = wire_line_label(np.eye(4), np.array([0.01, 0, -0.2]), np.array([0, 1.0, 0]), 0.008,
+                             INTR)
+    assert not behind.in_front and oracle_label(behind, 10_000) == none
+    across = wire_line_label(np.eye(4), np.array([0, 0.01, 0.2]), np.array([1.0, 0, 0]), 0.008,
+                             INTR)  # horizontal in the image: no θ in (-90, 90), no λ
+    assert oracle_label(across, 10_000) == none

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from sim.config import frame_rng
-from sim.frames import MIN_VISIBLE_PX
+from sim.labels import MIN_VISIBLE_PX
 
 
 def _mask_line(mask):

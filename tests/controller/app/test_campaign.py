@@ -1,13 +1,18 @@
-"""`wiregrasp campaign --quick`: every file, a row for every method, and workers change nothing."""
+"""`wiregrasp campaign --quick` on one episode a method: a row for every method and tolerance
+level, the report's figures are the rows', and workers change nothing."""
 
 import csv
 import json
+import math
 
 import pytest
+from matplotlib.image import imread
 
-from controller.campaign import CAMPAIGN_SOURCES, noise_threshold, run_campaign, tolerance_specs
+from controller.app.campaign import CAMPAIGN_SOURCES, noise_threshold, run_campaign, tolerance_specs
+from controller.loop import REASONS
 
 WALL = ("wall_s", "realtime_factor")
+STILL_FRAMES = 12  # --quick's still-frame sets
 
 
 def _rows(path):
@@ -18,44 +23,101 @@ def _rows(path):
 @pytest.fixture(scope="module")
 def quick(cli, tmp_path_factory):
     out = tmp_path_factory.mktemp("campaign")
-    p = cli("campaign", "--out", out / "c", "--quick", "--workers", "2", "--quiet", timeout=900)
+    p = cli("campaign", "--out", out / "c", "--quick", "--episodes", "1", "--tolerance-episodes",
+            "1", "--workers", "2", "--quiet", timeout=900)
     assert p.returncode == 0, p.stderr[-3000:]
-    return out / "c", p
+    res = json.loads((out / "c" / "campaign.json").read_text())
+    return out / "c", p, res
 
 
-def test_quick_campaign_writes_every_file_with_every_method(quick):
-    out, p = quick
-    for name in ("campaign.md", "campaign.csv", "campaign.json", "tolerance.png"):
-        assert (out / name).stat().st_size > 0, name
-    res = json.loads((out / "campaign.json").read_text())
-    assert set(res["methods"]) == set(CAMPAIGN_SOURCES)
-    md = (out / "campaign.md").read_text()
-    for name in CAMPAIGN_SOURCES:
-        assert f"| {name} |" in md
-        assert res["methods"][name]["episodes"] == 2
+@pytest.mark.slow
+def test_every_method_and_level_has_its_row(quick):
+    out, _, res = quick
+    assert set(res["methods"]) == set(CAMPAIGN_SOURCES) and res["episodes"] == 1
     rows = _rows(out / "campaign.csv")
-    studies = {r["study"] for r in rows}
-    assert studies == {"method", "noise", "dropout", "bias"}
-    assert len(rows) == 2 * len(CAMPAIGN_SOURCES) + 2 * len(tolerance_specs(quick=True))
-    # every method played the same two episodes
+    levels = tolerance_specs(quick=True)
+    assert len(rows) == len(CAMPAIGN_SOURCES) + len(levels)
+    method_rows = [r for r in rows if r["study"] == "method"]
+    # every method played the same episode: env seed 5000 under set A's conditions
+    assert [(r["source"], r["seed"], r["set"]) for r in method_rows] == \
+        [(name, "5000", "A") for name in CAMPAIGN_SOURCES]
+    assert [(r["study"], float(r["level"])) for r in rows if r["study"] != "method"] == \
+        [(kind, level) for kind, level, _ in levels]
+    for r in rows:
+        assert r["reason"] in REASONS
+        assert r["success"] in ("0", "1")
+        assert (r["success"] == "1") == (r["reason"] == "grasped")
+
+
+@pytest.mark.slow
+def test_the_summaries_are_the_rows(quick):
+    out, _, res = quick
+    rows = _rows(out / "campaign.csv")
+    for name, m in res["methods"].items():
+        (row,) = [r for r in rows if r["study"] == "method" and r["source"] == name]
+        assert m["episodes"] == 1 and m["successes"] == int(row["success"] == "1")
+        assert m["failures"] == ({} if row["reason"] == "grasped" else {row["reason"]: 1})
+    assert res["methods"]["oracle"]["successes"] == 1  # with the truth the arm grasps
+    for kind, level, _ in tolerance_specs(quick=True):
+        (point,) = [p for p in res["tolerance"][kind] if p["level"] == level]
+        (row,) = [r for r in rows if r["study"] == kind and float(r["level"]) == level]
+        assert point["successes"] == int(row["success"] == "1")
+    noise = res["tolerance"]["noise"]
+    assert res["tolerance"]["noise_threshold_px"] == noise_threshold(
+        [p["level"] for p in noise], [p["success_rate"] for p in noise])
+
+
+@pytest.mark.slow
+def test_still_frame_accuracy_of_every_detector(quick):
+    _, _, res = quick
+    assert set(res["still"]) == set(CAMPAIGN_SOURCES[1:])  # the oracle is the truth
+    for m, sets in res["still"].items():
+        assert set(sets) == {"A", "B"}
+        for s in sets.values():
+            assert s["n"] == STILL_FRAMES
+            correct = s["accuracy"] * s["n"]
+            assert abs(correct - round(correct)) < 1e-9, (m, s)  # k of 12 frames
+            assert math.isfinite(s["ms_per_frame"]) and s["ms_per_frame"] > 0
+
+
+@pytest.mark.slow
+def test_the_report_shows_the_figures_of_the_json(quick):
+    out, p, res = quick
+    md = (out / "campaign.md").read_text()
+    assert md in p.stdout  # the command prints its report
+    table = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+             for line in md.splitlines() if line.startswith("| ") and "---" not in line}
     for name in CAMPAIGN_SOURCES:
-        sel = [r for r in rows if r["study"] == "method" and r["source"] == name]
-        assert [(r["seed"], r["set"]) for r in sel] == [("5000", "A"), ("5001", "B")]
-    # the still-frame accuracy of every detector on both sets
-    for m in CAMPAIGN_SOURCES[1:]:
-        assert set(res["still"][m]) == {"A", "B"}
-    # with the truth the arm grasps
-    assert res["methods"]["oracle"]["successes"] == 2
-    assert "Success falls below 0.95" in md and "campaign.md" in p.stdout
+        still_a, still_b, _, _, grasp_all, _, failures = table[name]
+        m = res["methods"][name]
+        assert grasp_all == f"{m['success_rate']:.2f} ({m['successes']}/{m['episodes']})"
+        if name == "oracle":
+            assert still_a == still_b == "(truth)"
+        else:
+            assert still_a == f"{res['still'][name]['A']['accuracy']:.3f}"
+            assert still_b == f"{res['still'][name]['B']['accuracy']:.3f}"
+        assert failures == (", ".join(f"{k} {v}" for k, v in m["failures"].items()) or "none")
+    thr = res["tolerance"]["noise_threshold_px"]
+    assert ("Success falls below 0.95 at sigma_lambda = "
+            + ("none of the levels measured." if thr is None else f"{thr:.1f} px")) in md
 
 
+@pytest.mark.slow
+def test_the_tolerance_plot_is_an_image_of_its_size(quick):
+    out, _, _ = quick
+    img = imread(out / "tolerance.png")
+    assert img.shape[:2] == (360, 1200)  # 12 x 3.6 inches at 100 dpi
+    assert img[..., :3].std() > 0.05  # something is drawn on it
+
+
+@pytest.mark.slow
 def test_one_worker_gives_the_same_rows_as_two(quick, tmp_path):
-    out, _ = quick
-    run_campaign(tmp_path / "one", quick=True, workers=1, progress=False,
+    out, _, _ = quick
+    run_campaign(tmp_path / "one", quick=True, episodes=1, workers=1, progress=False,
                  sources=("rangefinder",), tolerance=False, still_frames=2)
     two = [r for r in _rows(out / "campaign.csv") if r["source"] == "rangefinder"]
     one = _rows(tmp_path / "one" / "campaign.csv")
-    assert one == two and len(one) == 2
+    assert one == two and len(one) == 1
 
 
 @pytest.mark.parametrize("levels, rates, want", [

@@ -2,9 +2,13 @@
 
 import csv
 import json
+import statistics
+from collections import Counter
 
 import numpy as np
 import pytest
+
+from controller.loop import REASONS
 
 
 @pytest.fixture(scope="module")
@@ -15,35 +19,48 @@ def run(cli, tmp_path_factory):
     return p, out
 
 
-def test_ahsl_in_the_loop_writes_csv_json_and_video(run):
+@pytest.mark.slow
+def test_ahsl_in_the_loop_writes_rows_and_their_summary(run):
     p, out = run
     assert p.returncode == 0, p.stderr
     s = json.loads((out / "s.json").read_text())
-    for key in ("episodes", "successes", "success_rate", "median_time_to_grasp_s", "failures",
-                "realtime_factor_median"):
-        assert key in s
+    assert json.loads((out / "report" / "summary.json").read_text()) == s
     assert s["episodes"] == 2 and s["source"]["method"] == "ahsl"
     with (out / "report" / "episodes.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["seed"] for r in rows] == ["7", "8"] and [r["set"] for r in rows] == ["A", "B"]
-    assert all(r["reason"] for r in rows) and float(rows[0]["found_rate"]) > 0.5
+    won = [r for r in rows if r["success"] == "1"]
+    assert s["successes"] == len(won) and s["success_rate"] == len(won) / 2
+    assert s["failures"] == dict(Counter(r["reason"] for r in rows if r["success"] != "1"))
+    if won:
+        assert s["median_time_to_grasp_s"] == pytest.approx(
+            statistics.median(float(r["time_to_grasp_s"]) for r in won))
+    for r in rows:
+        assert r["reason"] in REASONS and (r["reason"] == "grasped") == (r["success"] == "1")
+        assert 0.5 < float(r["found_rate"]) <= 1.0  # AHSL sees the wire on most frames
     # measured: both seeds grasped with the bundled model (README); one may fail on another
     # machine's floating point, not both
     assert s["successes"] >= 1, rows
-    assert json.loads((out / "report" / "summary.json").read_text())["episodes"] == 2
-    assert "ahsl" in p.stdout and "median" in p.stdout
+    # the command prints the same figures
+    assert f"{s['success_rate']:.3f}" in p.stdout
+    assert "by set: " + ", ".join(f"{r['set']} {int(r['success'])}/1" for r in rows) in p.stdout
 
 
-def test_video_has_every_frame_with_overlay(run):
+@pytest.mark.slow
+def test_video_has_every_step_of_episode_0_with_overlay(run):
     import imageio.v2 as imageio
 
     p, out = run
+    with (out / "report" / "episodes.csv").open() as fh:
+        first = next(csv.DictReader(fh))
     with imageio.get_reader(out / "ep.mp4", format="FFMPEG") as r:
         n = r.count_frames()
-        first = r.get_data(0)
-    assert n > 40 and first.shape == (480, 640, 3)
+        frame = r.get_data(0)
+    # one frame per 20 Hz control step, then the last one held for a second
+    assert n == round(20 * float(first["sim_time_s"])) + 20
+    assert frame.shape == (480, 640, 3)  # the 320 x 240 camera, doubled
     # the caption's white text is drawn on the top rows
-    assert np.mean(np.all(first[:30] > 240, axis=-1)) > 0.005
+    assert np.mean(np.all(frame[:30] > 240, axis=-1)) > 0.005
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -56,8 +73,9 @@ def test_video_has_every_frame_with_overlay(run):
     (["--dropout", "1.5", "--features", "oracle"], "--dropout"),
     (["--seed", "-3"], "--seed"),
 ])
-def test_bad_arguments_exit_2_with_one_line(cli, tmp_path, args, needle):
-    p = cli("grasp", "--out", str(tmp_path / "r"), *args)
+def test_bad_arguments_exit_2_with_one_line(refusal, tmp_path, monkeypatch, args, needle):
+    monkeypatch.chdir(tmp_path)
+    p = refusal("grasp", "--out", str(tmp_path / "r"), *args)
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], p.stderr

@@ -13,7 +13,7 @@ import pytest
 
 pytest.importorskip("ray")
 
-from controller.episodes import SourceSpec, episode_tasks, run_tasks  # noqa: E402
+from controller.app.episodes import SourceSpec, episode_tasks, run_tasks  # noqa: E402
 from sim.distributed import DistributedError, ray_map  # noqa: E402
 from sim.generate import generate  # noqa: E402
 
@@ -44,6 +44,7 @@ def cluster(tmp_path_factory):
     subprocess.run([str(ray_bin), "stop", "--force"], capture_output=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_generate_on_ray_equals_local(cluster, tmp_path):
     generate("A", 4, 31, tmp_path / "local", workers=1, progress=False)
     generate("A", 4, 31, tmp_path / "ray", progress=False, ray_address=cluster)  # 2 workers
@@ -52,6 +53,7 @@ def test_generate_on_ray_equals_local(cluster, tmp_path):
     shutil.rmtree(tmp_path)
 
 
+@pytest.mark.slow
 def test_episodes_on_ray_equal_local(cluster):
     tasks = episode_tasks(1, 100, SourceSpec("oracle"), keep_steps=True)
     local = run_tasks(tasks, workers=1, progress=False)

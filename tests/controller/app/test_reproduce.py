@@ -1,47 +1,122 @@
-"""`wiregrasp reproduce --quick` writes every file with every row (about 1.5 minutes)."""
+"""`wiregrasp reproduce --quick` (on smaller sets still): every table, figure and finding of the
+report is the results' (what ``run`` computed and ``results.json`` holds)."""
 
 import csv
 import json
 
 import pytest
+from matplotlib.image import imread
 
-from controller.reproduce import BETAS, run
+import controller.app.reproduce as reproduce
+from controller.app.reproduce import BETAS, PAPER, run
+
+SIZES = {"train": 16, "test": 8, "per_image": 2}
+FILTERS = ("off", "fixed", "adaptive")
+METHODS = ("hough", "hog-svm", "lbp-fcm", "rangefinder", "ahsl")
 
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
-    results = run(out, quick=True, workers=2, progress=False)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(reproduce, "sizes", lambda quick: dict(SIZES))
+        results = run(out, quick=True, workers=2, progress=False)
     return out, results
 
 
-def test_every_file_is_written(quick):
-    out, _ = quick
-    for name in ("table2.md", "figure13.csv", "figure13.png", "table3.md", "figure14.png",
-                 "report.md", "results.json"):
-        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
-    for png in ("figure13.png", "figure14.png"):
-        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+def _pct(x):
+    return f"{100 * x:.1f}"
 
 
-def test_every_row_is_there(quick):
+def _every_score(results):
+    for s in ("A", "B"):
+        for f in FILTERS:
+            yield results["table2"][f][s]
+        for b in BETAS:
+            yield results["figure13"][f"{b:.2f}"][s]
+        for m in METHODS:
+            yield results["table3"][m][s]
+
+
+@pytest.mark.slow
+def test_every_configuration_was_scored_on_the_whole_test_set(quick):
+    _, results = quick
+    assert results["sizes"] == SIZES
+    assert set(results["table2"]) == set(FILTERS) and set(results["table3"]) == set(METHODS)
+    assert [float(k) for k in results["figure13"]] == list(BETAS)
+    for score in _every_score(results):
+        assert score["n"] == SIZES["test"]
+        assert score["accuracy"] == pytest.approx(score["correct"] / score["n"])
+        assert score["correct"] + score["misses"] + score["wrong_line"] + \
+            score["false_alarms"] == score["n"]
+
+
+@pytest.mark.slow
+def test_results_json_holds_what_run_returned(quick):
     out, results = quick
-    t2 = (out / "table2.md").read_text().splitlines()
-    assert sum(line.startswith(("| A |", "| B |")) for line in t2) == 2
+    saved = json.loads((out / "results.json").read_text())
+    assert saved == json.loads(json.dumps(results, default=float))
+
+
+@pytest.mark.slow
+def test_tables_and_csv_show_the_results(quick):
+    out, r = quick
+    t2 = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+          for line in (out / "table2.md").read_text().splitlines() if line.startswith("| A |")
+          or line.startswith("| B |")}
+    assert set(t2) == {"A", "B"}
+    for s, cells in t2.items():
+        assert cells == [f"{_pct(r['table2'][f][s]['accuracy'])} "
+                         f"({_pct(PAPER['table2'][s][f])})" for f in FILTERS]
     with open(out / "figure13.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert [float(r["beta"]) for r in rows] == list(BETAS)
-    assert all(0 <= float(r["accuracy_A"]) <= 1 and 0 <= float(r["accuracy_B"]) <= 1
-               for r in rows)
-    t3 = (out / "table3.md").read_text()
-    for name in ("Hough", "HOG + SVM", "LBP + FCM", "Range sensors", "AHSL"):
-        assert name in t3
+    assert [float(row["beta"]) for row in rows] == list(BETAS)
+    for row in rows:
+        for s in ("A", "B"):
+            assert float(row[f"accuracy_{s}"]) == pytest.approx(
+                r["figure13"][row["beta"]][s]["accuracy"], abs=5e-5)
+    t3 = [line for line in (out / "table3.md").read_text().splitlines()
+          if line.startswith("| ") and "---" not in line][1:]
+    assert len(t3) == len(METHODS)
+    for line, m in zip(t3, METHODS, strict=True):
+        a, b = (f"{_pct(r['table3'][m][s]['accuracy'])} ({_pct(PAPER['table3'][s][m])})"
+                for s in ("A", "B"))
+        assert line.split("|")[2].strip() == a and line.split("|")[3].strip() == b, line
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, shape", [("figure13.png", (480, 720)),
+                                         ("figure14.png", (480, 840))])
+def test_figures_are_images_of_their_size(quick, name, shape):
+    out, _ = quick
+    img = imread(out / name)
+    assert img.shape[:2] == shape  # figsize x 120 dpi
+    assert img[..., :3].std() > 0.05
+
+
+def _finding(report, start):
+    (line,) = [ln for ln in report.splitlines() if ln.startswith(f"- {start}")]
+    assert ("**agrees**" in line) != ("**does not agree**" in line), line
+    return "**agrees**" in line
+
+
+@pytest.mark.slow
+def test_each_finding_follows_from_the_results(quick):
+    out, r = quick
     report = (out / "report.md").read_text()
-    for finding in ("Adaptive filter better than fixed", "best β near 0.2",
-                    "AHSL ahead of every baseline", "B easier than A"):
-        assert finding in report
-    saved = json.loads((out / "results.json").read_text())
-    assert set(saved["table3"]) == {"hough", "hog-svm", "lbp-fcm", "rangefinder", "ahsl"}
-    assert saved["table2"].keys() == {"off", "fixed", "adaptive"}
-    assert len(saved["figure13"]) == 21
-    assert results["wall_s"] < 240
+    assert "**Quick run**" in report
+    for s in ("A", "B"):
+        none, fixed, adaptive = (r["table2"][f][s]["accuracy"] for f in FILTERS)
+        assert _finding(report, f"Adaptive filter better than fixed better than none, set {s}") \
+            == (adaptive > fixed > none)
+        ahsl = r["table3"]["ahsl"][s]["accuracy"]
+        assert _finding(report, f"AHSL ahead of every baseline, set {s}") == \
+            all(ahsl > r["table3"][m][s]["accuracy"] for m in METHODS[:-1])
+    mean = {b: (r["figure13"][f"{b:.2f}"]["A"]["accuracy"]
+                + r["figure13"][f"{b:.2f}"]["B"]["accuracy"]) / 2 for b in BETAS}
+    top = max(mean.values())
+    best = min((b for b in BETAS if mean[b] == top), key=lambda b: abs(b - 0.2))
+    assert f"Best β (mean of A and B): **{best:.2f}**" in report
+    assert _finding(report, "The best β near 0.2") == (abs(best - 0.2) <= 0.1)
+    assert _finding(report, "B easier than A") == \
+        (r["table3"]["ahsl"]["B"]["accuracy"] > r["table3"]["ahsl"]["A"]["accuracy"])

@@ -1,0 +1,207 @@
+"""The grasp state machine driven by synthetic features (no simulator), and how the loop names an
+episode's outcome (``controller.loop._classify``)."""
+
+import numpy as np
+import pytest
+
+from controller.arm import ArmModel
+from controller.grasp import Features, GraspController, GraspState
+from controller.loop import REASONS, _classify
+
+SEATED_M = 0.1  # the arm's camera-to-groove distance at home (the env's seated_depth_m)
+DT = 0.05
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return ArmModel()
+
+
+def controller(arm, **kw):
+    return GraspController(arm, SEATED_M, dt=DT, **kw)
+
+
+def q_with_clamp(arm, clamp):
+    q = arm.home_q.copy()
+    q[arm.q_index["clamp"]] = clamp
+    return q
+
+
+SEATED = Features(True, 0.0, 0.0, SEATED_M)  # aligned and pressed into the groove
+
+
+def close_once(ctl, arm, t):
+    """From ALIGN with the wire seated: through APPROACH to CLOSE, then the clamp closes and
+    VERIFY starts; returns the time after it."""
+    open_q, shut_q = q_with_clamp(arm, 0.0), q_with_clamp(arm, arm.upper[arm.q_index["clamp"]])
+    assert ctl.state is GraspState.ALIGN
+    qdot = ctl.act(open_q, SEATED, t)
+    assert ctl.state is GraspState.CLOSE
+    assert qdot[arm.q_index["clamp"]] > 0  # closing
+    t += DT
+    ctl.act(shut_q, SEATED, t)
+    assert ctl.state is GraspState.VERIFY
+    return t + DT
+
+
+def test_unconfirmed_grasps_are_retried_then_aborted(arm):
+    ctl = controller(arm, max_retries=2, verify_s=1.5)
+    clamp = arm.q_index["clamp"]
+    shut_q = q_with_clamp(arm, arm.upper[clamp])
+    t = 0.0
+    for attempt in range(3):
+        t = close_once(ctl, arm, t)
+        verify_start = ctl.transitions[-1].time_s
+        # VERIFY keeps squeezing until verify_s has passed without the env's confirmation
+        while ctl.state is GraspState.VERIFY and t < 100:
+            qdot = ctl.act(shut_q, SEATED, t)
+            assert qdot[clamp] > 0
+            t += DT
+        waited = ctl.transitions[-1].time_s - verify_start
+        assert 1.5 < waited <= 1.5 + DT + 1e-9
+        if attempt < 2:
+            assert ctl.state is GraspState.RETRY and ctl.retries == attempt + 1
+            assert ctl.transitions[-1].reason == "grasp not confirmed: opening to retry"
+            # RETRY opens the clamp, and realigns once it is open
+            qdot = ctl.act(q_with_clamp(arm, 0.5), SEATED, t)
+            assert ctl.state is GraspState.RETRY and qdot[clamp] < 0
+            t += DT
+            ctl.act(q_with_clamp(arm, 0.0), SEATED, t)
+            assert ctl.state is GraspState.ALIGN
+            t += DT
+    assert ctl.state is GraspState.ABORT and ctl.retries == 2 and not ctl.limit_reached
+    assert ctl.transitions[-1].reason == "grasp not confirmed after retries"
+    # ABORT stands still
+    np.testing.assert_array_equal(ctl.act(shut_q, SEATED, t), 0.0)
+    path = [(tr.source, tr.target) for tr in ctl.transitions]
+    S = GraspState
+    one = [(S.ALIGN, S.APPROACH), (S.APPROACH, S.CLOSE), (S.CLOSE, S.VERIFY)]
+    assert path == (one + [(S.VERIFY, S.RETRY), (S.RETRY, S.ALIGN)]) * 2 + one + \
+        [(S.VERIFY, S.ABORT)]
+    times = [tr.time_s for tr in ctl.transitions]
+    assert times == sorted(times)
+    assert _classify({"success": False}, ctl) == "closed on nothing"
+
+
+def test_no_retries_aborts_at_the_first_unconfirmed_grasp(arm):
+    ctl = controller(arm, max_retries=0, verify_s=0.5)
+    t = close_once(ctl, arm, 0.0)
+    shut_q = q_with_clamp(arm, arm.upper[arm.q_index["clamp"]])
+    while ctl.state is GraspState.VERIFY and t < 5:
+        ctl.act(shut_q, SEATED, t)
+        t += DT
+    assert ctl.state is GraspState.ABORT and ctl.retries == 0
+    verify, abort = ctl.transitions[-2:]
+    assert (verify.target, abort.source, abort.target) == (GraspState.VERIFY,) * 2 + \
+        (GraspState.ABORT,)
+    assert 0.5 < abort.time_s - verify.time_s <= 0.5 + DT + 1e-9  # after verify_s, not later
+
+
+def test_an_alignment_that_makes_no_progress_aborts_with_limit_reached(arm):
+    ctl = controller(arm, align_stall_s=4.0)
+    q = arm.home_q
+    stuck = Features(True, 0.0, 30.0, 0.25)  # 30 px off, far enough not to back off first
+    t = 0.0
+    while ctl.state is GraspState.ALIGN and t < 10:
+        qdot = ctl.act(q, stuck, t)
+        if ctl.state is GraspState.ALIGN:
+            assert np.abs(qdot).max() > 0  # it is trying
+        t += DT
+    assert ctl.state is GraspState.ABORT and ctl.limit_reached
+    assert 4.0 < ctl.transitions[-1].time_s <= 4.0 + 2 * DT
+    assert ctl.transitions[-1].reason.startswith("alignment stalled at lambda 30.0 px")
+    np.testing.assert_array_equal(ctl.act(q, stuck, t), 0.0)
+    assert _classify({"success": False}, ctl) == "limit reached"
+
+
+def test_an_alignment_that_keeps_improving_does_not_abort(arm):
+    ctl = controller(arm, align_stall_s=4.0)
+    for k in range(200):  # 10 s, λ shrinking 2 px a second: slow, but progress
+        ctl.act(arm.home_q, Features(True, 0.0, 30.0 - 0.1 * k, 0.25), k * DT)
+        assert ctl.state is GraspState.ALIGN, ctl.transitions
+    assert not ctl.limit_reached
+
+
+def test_an_approach_that_stops_closing_in_aborts_with_limit_reached(arm):
+    ctl = controller(arm, stall_s=2.0)
+    stopped = Features(True, 0.0, 0.0, 0.15)  # aligned, 50 mm short of the seat, not moving
+    t = 0.0
+    while ctl.state in (GraspState.ALIGN, GraspState.APPROACH) and t < 10:
+        ctl.act(arm.home_q, stopped, t)
+        t += DT
+    assert ctl.state is GraspState.ABORT and ctl.limit_reached
+    assert ctl.transitions[-1].source is GraspState.APPROACH
+    assert 2.0 < ctl.transitions[-1].time_s <= 2.0 + 2 * DT
+
+
+def test_a_held_estimate_stands_still_and_a_lost_wire_searches(arm):
+    ctl = controller(arm)
+    q = arm.home_q
+    assert np.abs(ctl.act(q, Features(True, 0.0, 30.0, 0.25), 0.0)).max() > 0
+    held = Features(True, 0.0, 30.0, 0.25, fresh=False)
+    np.testing.assert_array_equal(ctl.act(q, held, DT), 0.0)
+    assert ctl.state is GraspState.ALIGN
+    ctl.act(q, Features(False), 2 * DT)
+    assert ctl.state is GraspState.SEARCH and ctl.transitions[-1].reason == "wire lost"
+    # the search moves the arm; a wire seen on confirm_frames fresh frames in a row ends it
+    assert np.abs(ctl.act(q, Features(False), 3 * DT)).max() > 0
+    for k in range(ctl.confirm_frames - 1):
+        np.testing.assert_array_equal(ctl.act(q, Features(True, 0.0, 30.0, 0.25), (4 + k) * DT),
+                                      0.0)  # stops and looks again
+        assert ctl.state is GraspState.SEARCH
+    ctl.act(q, Features(True, 0.0, 30.0, 0.25), 9 * DT)
+    assert ctl.state is GraspState.ALIGN
+
+
+def test_no_wire_at_the_start_searches(arm):
+    ctl = controller(arm)
+    ctl.act(arm.home_q, Features(False), 0.0)
+    assert ctl.state is GraspState.SEARCH
+    assert ctl.transitions[-1].reason == "no wire in view at the start"
+    assert _classify({"success": False}, ctl) == "wire lost"
+
+
+# -- _classify: the episode's reason -----------------------------------------------------------
+
+STATE_REASON = {
+    GraspState.SEARCH: "wire lost",
+    GraspState.ALIGN: "timeout",
+    GraspState.APPROACH: "timeout",
+    GraspState.CLOSE: "closed on nothing",
+    GraspState.VERIFY: "closed on nothing",
+    GraspState.RETRY: "closed on nothing",
+    GraspState.ABORT: "closed on nothing",
+}
+
+
+def _in_state(arm, state, limit_reached=False):
+    ctl = controller(arm)
+    ctl.state, ctl.limit_reached = state, limit_reached
+    return ctl
+
+
+@pytest.mark.parametrize("state", list(GraspState), ids=lambda s: s.value)
+def test_an_unfinished_episode_is_named_by_the_state_it_ended_in(arm, state):
+    info = {"success": False, "obstacle_contact": False}
+    assert _classify(info, _in_state(arm, state)) == STATE_REASON[state]
+
+
+def test_success_collision_and_limits_come_first(arm):
+    verify = _in_state(arm, GraspState.VERIFY)
+    assert _classify({"success": True, "obstacle_contact": False}, verify) == "grasped"
+    # the env ends the episode on a collision whatever the controller was doing
+    for state in GraspState:
+        ctl = _in_state(arm, state, limit_reached=state is GraspState.ABORT)
+        assert _classify({"success": False, "obstacle_contact": True}, ctl) == "collision"
+    aborted = _in_state(arm, GraspState.ABORT, limit_reached=True)
+    assert _classify({"success": False, "obstacle_contact": False}, aborted) == "limit reached"
+    # the reset's info has neither key: an episode cut short there is not a success
+    assert _classify({}, _in_state(arm, GraspState.ALIGN)) == "timeout"
+
+
+def test_every_reason_is_reachable(arm):
+    got = {_classify({"success": True}, _in_state(arm, GraspState.VERIFY)),
+           _classify({"obstacle_contact": True}, _in_state(arm, GraspState.ALIGN)),
+           _classify({}, _in_state(arm, GraspState.ABORT, limit_reached=True))}
+    got |= {_classify({}, _in_state(arm, s)) for s in GraspState}
+    assert got == set(REASONS)
