@@ -5,7 +5,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint model clean
+.PHONY: demo test lint model self-mask clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,10 @@ model: $(STAMP)
 	$(VENV)/bin/wiregrasp generate --set B --count 350 --seed 100 --out data/train_B --workers 2
 	$(VENV)/bin/wiregrasp train --data data/train_A data/train_B --per-image 2 --grid-search \
 		--out assets/models/ahsl_default.npz
+
+# Rebuilds the robot's camera-frame self mask (assets/robot/self_mask.png) from the arm model.
+self-mask: $(STAMP)
+	$(VENV)/bin/wiregrasp self-mask --out assets/robot/self_mask.png
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check conventions.py assets sim detector controller tests

@@ -35,6 +35,7 @@ __all__ = [
 ]
 
 SETS = ("A", "B")
+ARM_DQ_MAX = 0.35  # the arm's posture: each joint within ±this (x its half range, at most 1 rad)
 N_TOWER = 3
 N_CONDUCTOR = 2
 N_TREE = 4
@@ -220,7 +221,7 @@ def sample_frame(
         obstacle=obstacle,
         obstacle_x_m=float(u(0.06, 0.3) * (1 if u() < 0.5 else -1)),
         chassis_x_m=float(u(0.5, 1.2) * (1 if u() < 0.5 else -1)),
-        arm_dq=[float(x) for x in u(-0.35, 0.35, size=n_arm_joints)],
+        arm_dq=[float(x) for x in u(-ARM_DQ_MAX, ARM_DQ_MAX, size=n_arm_joints)],
         towers=towers,
         conductors=conductors,
         trees=trees,

@@ -13,8 +13,12 @@ import os
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from conventions import atomic_write_bytes
+from sim.dataset import write_png
 from sim.generate import generate
+from sim.selfmask import build_self_mask
 
 from . import bench, demo, reproduce
 from .campaign import run_campaign
@@ -100,6 +104,16 @@ def cmd_generate(args: argparse.Namespace) -> int:
         "skipped": summary.skipped, "wall_s": summary.wall_s, "frames_per_s": summary.fps,
         "seconds_per_frame": summary.seconds_per_frame, "workers": args.workers,
     })
+    return 0
+
+
+def cmd_self_mask(args: argparse.Namespace) -> int:
+    mask = build_self_mask()
+    write_png(Path(args.out), mask.astype(np.uint8) * 255)
+    print(f"self mask: {int(mask.sum())} of {mask.size} pixels ({100 * mask.mean():.1f}%) are the "
+          f"robot's own gripper -> {args.out}")
+    _write_json(args.json, {"out": str(args.out), "pixels": int(mask.sum()),
+                            "share": float(mask.mean())})
     return 0
 
 
@@ -235,6 +249,14 @@ def build_parser() -> argparse.ArgumentParser:
     _ray_option(g)
     common(g)
     g.set_defaults(func=cmd_generate)
+
+    sm = sub.add_parser("self-mask", help="render the robot's camera-frame self mask (the pixels "
+                                          "every vision method disregards) from the arm model")
+    sm.add_argument("--out", default="assets/robot/self_mask.png",
+                    help="PNG to write (default assets/robot/self_mask.png, the shipped one, "
+                         "from a checkout)")
+    common(sm)
+    sm.set_defaults(func=cmd_self_mask)
 
     t = sub.add_parser("train", help="train a detector on generated data sets")
     t.add_argument("--data", required=True, nargs="+", metavar="DIR", help="data set(s)")

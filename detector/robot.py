@@ -1,0 +1,52 @@
+"""The robot's own body in view: the pixels every vision method disregards.
+
+The gripper is rigid on the hand-eye camera, so the pixels it can cover are known once: the
+camera-frame self mask ``assets/robot/self_mask.png`` (255 on the robot), rendered from the
+arm model by ``wiregrasp self-mask``. It is the robot's own fixed geometry, which a detector
+may read (docs/CONVENTIONS.md §1); every vision method disregards those pixels by default, on
+still frames and in the closed loop alike.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+import assets
+
+from ._validate import DetectorError
+
+__all__ = ["robot_mask", "resolve_ignore"]
+
+
+@functools.lru_cache(maxsize=1)
+def _shipped() -> np.ndarray:
+    path = assets.path(assets.SELF_MASK)
+    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() else None
+    if img is None:
+        raise DetectorError(f"the robot's self mask {path} is missing or unreadable; reinstall "
+                            "wiregrasp, or rebuild it with `make self-mask` in a checkout")
+    mask = img > 127
+    mask.setflags(write=False)
+    return mask
+
+
+def robot_mask(shape: tuple[int, ...]) -> np.ndarray | None:
+    """(H, W) bool, read-only: the robot's pixels in a hand-eye camera frame of ``shape``;
+    None for an image of another size (not the hand-eye camera's: nothing of it is known)."""
+    mask = _shipped()
+    return mask if tuple(shape[:2]) == mask.shape else None
+
+
+def resolve_ignore(ignore, shape: tuple[int, ...]) -> np.ndarray | None:
+    """The pixels to disregard in an image of ``shape``: ``ignore`` when given (an (H, W)
+    bool mask; an all-False one disregards nothing), else the robot's self mask."""
+    if ignore is None:
+        return robot_mask(shape)
+    mask = np.asarray(ignore, dtype=bool)
+    if mask.shape != tuple(shape[:2]):
+        raise DetectorError(f"ignore mask has shape {mask.shape}; the image is {tuple(shape[:2])}"
+                            ": pass an (H, W) bool mask of the image's size")
+    return mask
