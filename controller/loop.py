@@ -129,14 +129,9 @@ class DetectorSource(_TrackedSource):
                 raise ValueError(f"the env has no rangefinder {missing[0]!r}")
             self._perm = np.array([where[n] for n in beam_names])
 
-    def reset(self, seed: int, dt: float, env=None) -> None:
-        super().reset(seed, dt, env)
-        # vision methods disregard the robot's own gripper in view (the env's self mask)
-        self.ignore = env.self_mask if (self._perm is None and env is not None) else None
-
     def measure(self, obs: dict, info: dict) -> tuple[bool, float, float]:
-        if self._perm is None:
-            d = self.detector.detect(obs["image"], ignore=self.ignore)
+        if self._perm is None:  # a vision method: it disregards the robot's own gripper itself
+            d = self.detector.detect(obs["image"])
         else:
             d = self.detector.detect(obs["range"][self._perm].astype(float))
         if d.found and abs(d.theta_deg) > MAX_PLAUSIBLE_THETA_DEG:
@@ -198,7 +193,7 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
 
     ``env`` is a ``wiregrasp/GroundWireGrasp-v0`` env (unwrapped); the loop reads only what its
     docstring lists for a controller (observation, info, ``metadata["render_fps"]``,
-    ``action_from_velocity``, ``seated_depth_m``, ``self_mask``, ``range_names``).
+    ``action_from_velocity``, ``seated_depth_m``, ``range_names``).
     ``set_name`` fixes the episode's wire set (A or B; None: drawn from the seed).
     ``on_step(obs, info, step)`` is called on every control step before the action is applied
     (for videos); ``step`` is the recorded row.

@@ -24,6 +24,7 @@ from .lbp import lbp
 from .line import fit_line, line_from_theta_lambda, ransac_iterations, theta_lambda_from_line
 from .metrics import evaluate, is_correct
 from .patches import grid_boxes, patch_count, stride
+from .robot import robot_mask
 from .svm import RBFDecision, fit_svm
 from .train import choose_thresholds, sample_boxes, train
 
@@ -53,6 +54,7 @@ __all__ = [
     "evaluate",
     "is_correct",
     "run_bench",
+    "robot_mask",
     "HoughDetector",
     "HogSvmDetector",
     "LbpFcmDetector",

@@ -22,6 +22,7 @@ from .lbp import _lbp_codes
 from .line import centre_edge_pair, fit_line, line_endpoints, theta_lambda_from_line
 from .model import load_model_file, save_model_file
 from .patches import box_centres_uv, grid_boxes, points_on_mask
+from .robot import resolve_ignore
 from .svm import RBFDecision
 
 __all__ = [
@@ -205,9 +206,11 @@ class Detector:
         """Detect the wire in an (H, W) or (H, W, 3) uint8 frame.
 
         ``rng`` seeds RANSAC (default: a fixed seed 0, so a frame always gives the same
-        answer). ``ignore``: (H, W) bool, pixels whose patches are disregarded.
+        answer). ``ignore``: (H, W) bool, pixels whose patches are disregarded; None: the
+        robot's own gripper (:func:`detector.robot.robot_mask`).
         """
         boxes, dec, shape, c = self.patch_decisions(image)
+        ignore = resolve_ignore(ignore, shape)
         return self.detection_from_decisions(boxes, dec, shape, c, rng=rng, ignore=ignore)
 
     def detection_from_decisions(self, boxes, dec, shape, c=float("nan"), *, rng=None,

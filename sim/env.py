@@ -41,14 +41,15 @@ The observation, ``info``, ``metadata["render_fps"]`` (the control rate), the ac
 - ``seated_depth_m``: the distance d* from the camera to the axis of a wire seated in the
   groove (the gripper is rigid on the camera);
 - ``range_names``: the names of the readings in ``obs["range"]``, in order (the robot model's
-  rangefinder names);
-- ``self_mask``: (H, W) bool, the pixels of the robot's own gripper in view at the start of
-  the episode (clamp open), grown by 2 px.
+  rangefinder names).
+
+The robot's own gripper in view is the same in every frame (it is rigid on the camera): its
+pixels are the shipped self mask ``assets/robot/self_mask.png`` (``sim.selfmask``), which every
+vision method disregards.
 """
 
 from __future__ import annotations
 
-import cv2
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -146,7 +147,6 @@ class GroundWireGraspEnv(gym.Env):
         self._cfg = None
         self._image = None
         self._images = True
-        self.self_mask = np.zeros((self._maker.opts.height, self._maker.opts.width), bool)
 
     # ------------------------------------------------------------------ helpers
     def _numeric(self, name: str) -> float:
@@ -238,14 +238,6 @@ class GroundWireGraspEnv(gym.Env):
         ang = np.degrees(np.arccos(np.clip(abs(ax @ direction), -1, 1)))
         return 1000.0 * float(dist), float(ang)
 
-    def _self_mask(self) -> np.ndarray:
-        """(H, W) bool: where the robot's own gripper is in view (the clamp open), grown by
-        2 px.  The gripper is rigid on the camera, so this holds for the whole episode but
-        for the clamp lever while it closes; detectors may disregard these pixels."""
-        seg = self._seg
-        own = np.isin(seg, np.fromiter(self._arm_geoms, dtype=np.int64))
-        return cv2.dilate(own.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
-
     def _observe(self) -> tuple[dict, dict]:
         sc = self._maker.scene
         d = sc.data
@@ -293,7 +285,6 @@ class GroundWireGraspEnv(gym.Env):
         self._t = 0.0
         self._held = 0.0
         obs, oracle = self._observe()
-        self.self_mask = self._self_mask()
         info = {**oracle, "set": set_name, "start": start, "config": cfg.row()}
         return obs, info
 

@@ -176,8 +176,8 @@ def episode_row(task: EpisodeTask, res) -> dict:
                                   for t in res.transitions),
     }
     for k, v in {**res.start, **res.config}.items():
-        if k not in row:
-            row[k] = _fmt(v, 4) if isinstance(v, float) else v
+        if k not in row:  # booleans as 1 / 0, like "success" and the data sets' columns
+            row[k] = int(v) if isinstance(v, bool) else _fmt(v, 4) if isinstance(v, float) else v
     return row
 
 

@@ -1,7 +1,8 @@
 """The paper's vision baselines (Table III), each behind AHSL's interface.
 
 Every baseline has a ``name`` (docs/CONVENTIONS.md §4 method name) and
-``detect(image, *, rng=None) -> detector.Detection``:
+``detect(image, *, rng=None, ignore=None) -> detector.Detection`` (``ignore``: the pixels to
+disregard; None: the robot's own gripper, :mod:`detector.robot`):
 
 - :class:`HoughDetector` (``hough``): Canny edges, OpenCV's Hough transform, the two longest
   nearly parallel segments as the wire's borders (Cong and Wei 2011; Weibing et al. 2012).

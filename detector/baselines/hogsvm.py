@@ -55,6 +55,7 @@ from ..core import Detection, detection_from_centres
 from ..metrics import is_correct
 from ..model import load_model_file, save_model_file
 from ..patches import box_centres_uv, check_boxes, grid_boxes, patch_index, stride
+from ..robot import resolve_ignore
 from ..svm import RBFDecision, fit_svm
 from ..train import choose_thresholds, iter_samples
 
@@ -270,9 +271,11 @@ class HogSvmDetector:
 
     def detect(self, image, *, rng=None, ignore=None) -> Detection:
         """Detect the wire in an (H, W) or (H, W, 3) uint8 frame (``rng`` seeds RANSAC;
-        ``ignore``: (H, W) bool, pixels whose patches are disregarded)."""
+        ``ignore``: (H, W) bool, pixels whose patches are disregarded; None: the robot's own
+        gripper)."""
         boxes, dec, shape = self.patch_decisions(image)
-        return self._from_decisions(boxes, dec, shape, rng=rng, ignore=ignore)
+        return self._from_decisions(boxes, dec, shape, rng=rng,
+                                    ignore=resolve_ignore(ignore, shape))
 
     def _from_decisions(self, boxes, dec, shape, *, rng=None, loose: bool = False,
                         ignore=None) -> Detection:

@@ -36,12 +36,13 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 
 from .._validate import DetectorError, as_gray_uint8
 from ..core import Detection
 from ..line import line_endpoints, theta_lambda_from_line
-from ..patches import points_on_mask
+from ..robot import resolve_ignore
 
 __all__ = ["HoughDetector", "DEFAULTS"]
 
@@ -90,14 +91,15 @@ class HoughDetector:
             raise DetectorError("rho_px and theta_step_deg must be > 0 and votes >= 1")
         self.params = p
 
-    def segments(self, gray: np.ndarray) -> np.ndarray:
-        """(K, 4) float segments (u0, v0, u1, v1) of a validated grey image, longest first."""
-        import cv2
-
+    def segments(self, gray: np.ndarray, ignore: np.ndarray | None = None) -> np.ndarray:
+        """(K, 4) float segments (u0, v0, u1, v1) of a validated grey image, longest first;
+        edge pixels on ``ignore`` ((H, W) bool) take no part."""
         p = self.params
         k = int(p["blur_ksize"])
         img = cv2.GaussianBlur(gray, (k, k), float(p["blur_sigma"])) if k > 0 else gray
         edges = cv2.Canny(img, float(p["canny_low"]), float(p["canny_high"]), L2gradient=True)
+        if ignore is not None:
+            edges[ignore] = 0
         lines = cv2.HoughLinesP(
             edges,
             float(p["rho_px"]),
@@ -150,17 +152,16 @@ class HoughDetector:
 
     def detect(self, image, *, rng=None, ignore=None) -> Detection:
         """Detect the wire in an (H, W) or (H, W, 3) uint8 frame (``rng`` is unused;
-        ``ignore``: (H, W) bool, segments with their midpoint on it are disregarded)."""
+        ``ignore``: (H, W) bool, edge pixels on it are disregarded; None: the robot's own
+        gripper)."""
         del rng  # deterministic: no random step
         gray = as_gray_uint8(image)
         shape = gray.shape
+        ignore = resolve_ignore(ignore, shape)
         if gray.min() == gray.max():
             return Detection(False)
-        seg = self.segments(gray)
+        seg = self.segments(gray, ignore)
         mids = (seg[:, :2] + seg[:, 2:]) / 2.0
-        if ignore is not None and len(seg):
-            keep = ~points_on_mask(ignore, mids, shape)
-            seg, mids = seg[keep], mids[keep]
         common = dict(n_patches=0, n_positives=len(seg), centres_uv=mids)
         pair = self.best_pair(seg)
         if pair is None:

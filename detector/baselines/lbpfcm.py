@@ -56,6 +56,7 @@ from ..core import Detection
 from ..lbp import _lbp_codes
 from ..line import fit_line, line_endpoints, theta_lambda_from_line
 from ..patches import box_centres_uv, grid_boxes, patch_index, points_on_mask, stride
+from ..robot import resolve_ignore
 
 __all__ = ["LbpFcmDetector", "fuzzy_cmeans", "texture_features", "DEFAULTS"]
 
@@ -204,12 +205,14 @@ class LbpFcmDetector:
         """Detect the wire in an (H, W) or (H, W, 3) uint8 frame.
 
         ``rng`` seeds the FCM initialisation and RANSAC (default: seed 0, deterministic).
-        ``ignore``: (H, W) bool, patches centred on it are left out of the line fit.
+        ``ignore``: (H, W) bool, patches centred on it are left out of the line fit; None: the
+        robot's own gripper.
         """
         p = self.params
         m = int(p["m"])
         gray = as_gray_uint8(image, min_side=m)
         shape = gray.shape
+        ignore = resolve_ignore(ignore, shape)
         boxes = grid_boxes(*shape, m)
         n = len(boxes)
         if gray.min() == gray.max() or n < 2:

@@ -3,6 +3,7 @@ no-wire thresholds (what every vision method shares is in test_vision_methods.py
 
 import math
 
+import numpy as np
 import pytest
 from conftest import draw_frame
 
@@ -64,7 +65,9 @@ def test_evaluate_counts_every_kind_of_answer():
 
 def test_evaluate_scores_the_trained_detector(trained):
     frames = [draw_frame(10, 20, rng=3)[::2], draw_frame(rng=4, has_wire=False)[::2]]
-    res = detector.evaluate(trained.detect, [(f[0], f[1]) for f in frames])
+    no_robot = np.zeros((240, 320), bool)  # drawn frames show no robot
+    res = detector.evaluate(lambda img: trained.detect(img, ignore=no_robot),
+                            [(f[0], f[1]) for f in frames])
     assert res["n"] == 2 and res["correct"] == 2 and res["accuracy"] == 1.0
 
 

@@ -14,6 +14,7 @@ import detector
 WIRE_FRAMES = [(12, -25, True, 1012), (-28, 40, False, 11), (30, -70, False, 12),
                (5, 60, True, 13), (-12, 15, False, 14)]  # fmt: skip
 SHAPE = (240, 320)
+NO_ROBOT = np.zeros(SHAPE, bool)  # drawn frames show no robot: disregard nothing
 
 
 def _method(request) -> str:
@@ -31,7 +32,7 @@ def test_names_are_the_method_names(vision_detector, request):
 @pytest.mark.parametrize("th,lam,bright,seed", WIRE_FRAMES)
 def test_finds_a_clean_wire(vision_detector, th, lam, bright, seed):
     img, _, label = draw_frame(th, lam, rng=seed, bright=bright)
-    d = vision_detector.detect(img)
+    d = vision_detector.detect(img, ignore=NO_ROBOT)
     assert d.found
     assert abs(d.theta_deg - th) <= 3 and abs(d.lambda_px - lam) <= 5, (d.theta_deg, d.lambda_px)
     assert detector.is_correct(d.found, d.theta_deg, d.lambda_px, label)
@@ -98,18 +99,25 @@ def _on(mask, centres_uv):
     return mask[v, u]
 
 
-def test_an_empty_ignore_mask_changes_nothing(vision_detector):
+def test_the_default_mask_is_the_robots_own_gripper(vision_detector):
     img, _, _ = draw_frame(-12, 15, rng=14, bright=False)
+    robot = detector.robot.robot_mask(SHAPE)
+    assert robot is not None and 0.05 < robot.mean() < 0.3
     a = vision_detector.detect(img)
-    b = vision_detector.detect(img, ignore=np.zeros(SHAPE, bool))
-    assert a.found and _same(a, b)
+    b = vision_detector.detect(img, ignore=robot)
+    assert _same(a, b)
     np.testing.assert_array_equal(a.centres_uv, b.centres_uv)
+    assert not _on(robot, a.centres_uv).any()
+    # an image of another size is not the hand-eye camera's: nothing is disregarded
+    assert detector.robot.robot_mask((120, 160)) is None
 
 
 @pytest.mark.parametrize("th,lam,bright,seed", WIRE_FRAMES[:3])
 def test_centres_on_the_mask_are_dropped(vision_detector, request, th, lam, bright, seed):
+    if _method(request) == "hough":
+        pytest.skip("Hough disregards the mask's edge pixels, not centres: next test")
     img, _, _ = draw_frame(th, lam, rng=seed, bright=bright)
-    full = vision_detector.detect(img)
+    full = vision_detector.detect(img, ignore=NO_ROBOT)
     # a mask over every other centre (patch or segment midpoint) of the unmasked run
     ignore = np.zeros(SHAPE, bool)
     for u, v in np.rint(full.centres_uv[::2]).astype(int):
@@ -120,6 +128,18 @@ def test_centres_on_the_mask_are_dropped(vision_detector, request, th, lam, brig
         # the others are kept: what the unmasked run had off the mask
         off = full.centres_uv[~_on(ignore, full.centres_uv)]
         assert {tuple(c) for c in d.centres_uv} == {tuple(c) for c in off}
+
+
+@pytest.mark.parametrize("th,lam,bright,seed", WIRE_FRAMES[:3])
+def test_hough_disregards_edges_on_the_mask(th, lam, bright, seed):
+    hough = detector.HoughDetector()
+    img, _, _ = draw_frame(th, lam, rng=seed, bright=bright)
+    gray = img[:, :, 0]
+    left = np.zeros(SHAPE, bool)
+    left[:, :160] = True
+    assert len(hough.segments(gray, NO_ROBOT))
+    seg = hough.segments(gray, left)
+    assert len(seg) and (seg[:, [0, 2]] >= 160 - 1).all()  # every segment on the right half
 
 
 @pytest.mark.parametrize("th,lam,bright,seed", WIRE_FRAMES)
@@ -135,7 +155,7 @@ def test_a_mask_off_the_wire_keeps_its_line(vision_detector, th, lam, bright, se
 def test_masking_the_whole_wire_hides_it(vision_detector):
     img, mask, _ = draw_frame(5, 60, rng=13, bright=True)
     grown = cv2.dilate(mask, np.ones((25, 25), np.uint8)) > 0
-    assert vision_detector.detect(img).found
+    assert vision_detector.detect(img, ignore=NO_ROBOT).found
     d = vision_detector.detect(img, ignore=grown)
     assert not d.found and d.lambda_px == 1000
     assert not _on(grown, d.centres_uv).any()
@@ -148,9 +168,6 @@ def test_an_ignore_mask_of_the_wrong_shape_is_an_error(vision_detector):
         vision_detector.detect(img, ignore=np.zeros((120, 160), bool))
 
 
-@pytest.mark.xfail(strict=True, reason="the ignore mask's shape is checked only when there is "
-                   "something to drop: a frame without positives (here a constant one) takes "
-                   "any mask")
 def test_an_ignore_mask_of_the_wrong_shape_is_an_error_on_any_frame(vision_detector):
     with pytest.raises(detector.DetectorError, match="ignore mask has shape"):
         vision_detector.detect(np.full(SHAPE, 128, np.uint8), ignore=np.zeros((120, 160), bool))
