@@ -131,6 +131,11 @@ class ArmModel:
             vel[self.v_index[name]] = float(mj.numeric_data[mj.numeric_adr[nid]])
         self.model.velocityLimit = vel
         self.velocity_limit = vel.copy()
+        nid = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_NUMERIC, "clamp_closed_rad")
+        if nid < 0:
+            raise ValueError(f"numeric 'clamp_closed_rad' missing from {xml_path}")
+        #: the clamp is closed on the wire from this angle on (rad), as the env judges it
+        self.clamp_closed_rad = float(mj.numeric_data[mj.numeric_adr[nid]])
         self.lower = np.array(self.model.lowerPositionLimit, dtype=float)
         self.upper = np.array(self.model.upperPositionLimit, dtype=float)
 

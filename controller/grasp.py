@@ -4,8 +4,11 @@ States: SEARCH (no wire in view: back off along the optical axis, then sweep the
 along its image x axis, out to +-search_span_m and back), ALIGN (servo λ and θ to zero with the
 wire at least ``align_depth_m`` away: the open clamp lever stands 0.18 m out from the camera, to
 the side, and must not sweep into the wire), APPROACH (servo λ, θ and the depth to a little
-inside the seated depth, so the wire presses into the groove), CLOSE (close the clamp), VERIFY
+inside the seated depth, so the wire presses into the groove), CLOSE (close the clamp until it
+is closed on the wire: the robot model's ``clamp_closed_rad``, the env's own threshold), VERIFY
 (hold it closed while the env checks the grasp), then RETRY (open and align again) or ABORT.
+A close fails as "closed on nothing" (the clamp went past the wire's stop) or "not seated" (it
+stopped short of it, or the env did not confirm the grasp in ``verify_s``).
 Every transition is logged with its reason.  While a detector's track is held (no fresh
 measurement) the arm stands still; ALIGN or APPROACH that stop making progress end in ABORT
 ("limit reached": a joint limit, a self-collision or the arm's reach).
@@ -33,7 +36,11 @@ from .arm import SERVO_JOINTS, ArmModel
 from .ik import solve_joint_velocities
 from .servo import WireServoTask
 
-__all__ = ["GraspState", "GraspController", "Transition", "Features"]
+__all__ = ["GraspState", "GraspController", "Transition", "Features", "CLOSED_ON_NOTHING",
+           "NOT_SEATED"]
+
+CLOSED_ON_NOTHING = "closed on nothing"  # the clamp went past the wire's stop
+NOT_SEATED = "not seated"  # the clamp closed on the wire but the grasp was not confirmed
 
 
 class GraspState(enum.Enum):
@@ -96,7 +103,8 @@ class GraspController:
     seat_wait_s: float = 1.0  # pressed in this long, CLOSE accepts twice the line tolerances
     stall_s: float = 2.0  # APPROACH gives up when the depth has not shrunk by stall_m in this
     stall_m: float = 0.001
-    clamp_closed_fraction: float = 0.9  # VERIFY starts once the clamp is this far closed
+    close_timeout_s: float = 2.0  # CLOSE takes 0.8 s to the stop; longer: stopped short
+    clamp_past_rad: float = 0.03  # within this of the joint's end the clamp closed on nothing
     clamp_open_rad: float = 0.05  # RETRY realigns once the clamp is open to within this
     backoff_gain: float = 2.0  # 1/s of SEARCH's back-off along the optical axis
     backoff_done_m: float = 0.01  # the sweep starts once the back-off is within this
@@ -116,6 +124,8 @@ class GraspController:
         self._best_depth = np.inf
         self._best_t = 0.0
         self.limit_reached = False
+        self.failed_grasp: str | None = None  # why the last close failed (CLOSED_ON_NOTHING...)
+        self.saw_wire = False  # a detection (or the truth) reported the wire at least once
         self._align_best: tuple[float, float] | None = None
         self._seen = 0
         self._at_depth_since: float | None = None
@@ -133,9 +143,23 @@ class GraspController:
         if target is not self.state:
             self.transitions.append(Transition(t, self.state, target, reason))
             self.state = target
-            if target is GraspState.ALIGN:
+            if target is GraspState.ALIGN:  # a new alignment: nothing carried over
                 self._align_best = None
+                self._retreat = None
+                self._retreat_blocked = False
+            if target is GraspState.APPROACH:
+                self._at_depth_since = None
             self._since = t
+
+    def _grasp_failed(self, t: float, why: str, detail: str) -> None:
+        """A close that did not grasp: open and retry while retries are left, else abort
+        (``failed_grasp`` keeps why)."""
+        self.failed_grasp = why
+        if self._retries < self.max_retries:
+            self._retries += 1
+            self._go(GraspState.RETRY, t, f"{detail}: opening to retry")
+        else:
+            self._go(GraspState.ABORT, t, f"{detail}; no retries left")
 
     def _solve(self, q: np.ndarray, Js: np.ndarray, v: np.ndarray) -> np.ndarray:
         a = self.arm
@@ -223,6 +247,7 @@ class GraspController:
             self._go(GraspState.SEARCH, t, "wire lost")
             s = self.state
         self._seen = self._seen + 1 if (f.found and f.fresh) else 0
+        self.saw_wire |= bool(f.found)
         if s is GraspState.SEARCH:
             if f.found and self._seen >= self.confirm_frames:
                 self._go(GraspState.ALIGN, t, f"wire found ({self._seen} frames in a row)")
@@ -299,19 +324,21 @@ class GraspController:
             # servo alone holds the gripper where it stopped, which can leave the wire a
             # millimetre short of the groove's bottom
             qdot = self._servo_qdot(q, f, self.seated_depth_m - self.press_m, hold_line=True)
-        if s is GraspState.CLOSE:
-            qdot[self._clamp] = self.arm.velocity_limit[self._clamp]
-            if q[self._clamp] > self.clamp_closed_fraction * self.arm.upper[self._clamp]:
-                self._go(GraspState.VERIFY, t, "clamp closed")
-            return qdot
-        if s is GraspState.VERIFY:
-            qdot[self._clamp] = self.arm.velocity_limit[self._clamp]  # keep squeezing
-            if t - self._since > self.verify_s:
-                if self._retries < self.max_retries:
-                    self._retries += 1
-                    self._go(GraspState.RETRY, t, "grasp not confirmed: opening to retry")
-                else:
-                    self._go(GraspState.ABORT, t, "grasp not confirmed after retries")
+        if s in (GraspState.CLOSE, GraspState.VERIFY):
+            qdot[self._clamp] = self.arm.velocity_limit[self._clamp]  # close, then keep squeezing
+            clamp = q[self._clamp]
+            if clamp >= self.arm.upper[self._clamp] - self.clamp_past_rad:
+                self._grasp_failed(t, CLOSED_ON_NOTHING, f"the clamp went past the wire's stop "
+                                   f"to {clamp:.2f} rad: nothing in the jaw")
+            elif s is GraspState.CLOSE and clamp >= self.arm.clamp_closed_rad:
+                self._go(GraspState.VERIFY, t, f"clamp closed on the wire ({clamp:.3f} rad)")
+            elif s is GraspState.CLOSE and t - self._since > self.close_timeout_s:
+                self._grasp_failed(t, NOT_SEATED, f"the clamp stopped at {clamp:.3f} rad, short "
+                                   "of its stop on a seated wire: the wire is not down in the "
+                                   "groove")
+            elif s is GraspState.VERIFY and t - self._since > self.verify_s:
+                self._grasp_failed(t, NOT_SEATED, "grasp not confirmed: the wire is off the "
+                                   "groove's axis or not touching both jaws")
             return qdot
         if s is GraspState.RETRY:
             qdot[self._clamp] = -self.arm.velocity_limit[self._clamp]

@@ -16,8 +16,8 @@ Feature sources
 
 :func:`run_episode` plays one episode and records, per control step, what a user needs to see
 why an episode failed: time, state, the features the controller used, the raw detection, the
-oracle's truth.  Failures are classified as ``timeout``, ``wire lost``, ``collision``,
-``closed on nothing`` or ``limit reached``.
+oracle's truth.  Failures are classified (:func:`_classify`) as ``timeout``, ``wire lost``,
+``wire not found``, ``collision``, ``closed on nothing``, ``not seated`` or ``limit reached``.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy as np
 from conventions import NO_WIRE_LAMBDA_PX, NO_WIRE_THETA_DEG, WIRE_RADIUS_M
 
 from .arm import ArmModel
-from .grasp import Features, GraspController, GraspState
+from .grasp import CLOSED_ON_NOTHING, NOT_SEATED, Features, GraspController, GraspState
 from .tracking import LineTracker, TrackStatus
 
 __all__ = ["EpisodeResult", "run_episode", "features_from_oracle", "DepthFromRange",
@@ -40,7 +40,8 @@ __all__ = ["EpisodeResult", "run_episode", "features_from_oracle", "DepthFromRan
 # A detected line steeper than this is taken for clutter: episodes start with the wire within
 # 35 degrees of the image's vertical and the servo only turns it towards 0.
 MAX_PLAUSIBLE_THETA_DEG = 60.0
-REASONS = ("grasped", "timeout", "wire lost", "collision", "closed on nothing", "limit reached")
+REASONS = ("grasped", "timeout", "wire lost", "wire not found", "collision", CLOSED_ON_NOTHING,
+           NOT_SEATED, "limit reached")
 
 
 @dataclass
@@ -171,16 +172,24 @@ class PerturbedOracleSource(_TrackedSource):
 
 
 def _classify(info: dict, ctl: GraspController) -> str:
+    """Why the episode ended, from the last step's ``info`` and the controller's state.
+
+    grasped; collision (the arm touched an obstacle); limit reached (ALIGN or APPROACH stalled:
+    a joint limit or the arm's reach); closed on nothing / not seated (the last close failed so,
+    and no retries were left); and, when the time ran out: wire not found (still searching and
+    never saw the wire), wire lost (searching again after losing it), or timeout (in any other
+    state).
+    """
     if info.get("success"):
         return "grasped"
     if info.get("obstacle_contact"):
         return "collision"
     if ctl.limit_reached:
         return "limit reached"
-    if ctl.state in (GraspState.VERIFY, GraspState.ABORT, GraspState.RETRY, GraspState.CLOSE):
-        return "closed on nothing"
+    if ctl.state is GraspState.ABORT and ctl.failed_grasp:
+        return ctl.failed_grasp
     if ctl.state is GraspState.SEARCH:
-        return "wire lost"
+        return "wire lost" if ctl.saw_wire else "wire not found"
     return "timeout"
 
 

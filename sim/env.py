@@ -28,9 +28,13 @@ episode in ten the wire starts out of view, 42 to 47 degrees to the side of the 
   fast (a control step 5.9 ms against 36.5 ms, ``wiregrasp bench --only loop``).
 - Reward: ``-|λ|/160 - |θ|/90`` (alignment) ``- |d - d*|/0.3`` (approach to the seated distance
   d* of the camera from the wire axis) ``+ 10`` once the grasp holds; terms in ``info``.
-- Terminates when the grasp holds (clamp closed on the wire, wire seated: its axis within 3 mm
-  and 3 degrees of the groove's, contact on both jaws, for 0.5 s) or the arm touches an
-  obstacle; truncates after 20 s of simulated time.
+- Terminates when the grasp holds or the arm touches an obstacle; truncates after 20 s of
+  simulated time. The grasp holds when, at every physics step (500 Hz) for 0.5 s without a
+  break, the clamp is closed on the wire (at least the robot model's ``clamp_closed_rad``,
+  1.56 rad: its stop on a seated wire is pi/2), the wire touches both jaws (the groove and the
+  clamp's roller) at that same instant, and the wire is seated: its axis within 3 mm and 3
+  degrees of the groove's. ``info``: the contacts, seat and clamp angle of the last physics
+  step, ``holding_s``, ``success`` and ``obstacle_contact`` (any physics step of the 25).
 
 What a controller may read
 --------------------------
@@ -60,13 +64,15 @@ from .frames import FrameMaker
 from .labels import oracle_label, wire_line_label
 from .scene import ARM_PREFIX, WIRE_HEIGHT_M
 
-__all__ = ["GroundWireGraspEnv", "CONTROL_HZ", "PHYSICS_HZ", "EPISODE_S"]
+__all__ = ["GroundWireGraspEnv", "StartPoseError", "CONTROL_HZ", "PHYSICS_HZ", "EPISODE_S",
+           "HOLD_S", "SEAT_TOL_M", "SEAT_TOL_DEG"]
 
 CONTROL_HZ = 20
 PHYSICS_HZ = 500
 EPISODE_S = 20.0
 HOLD_S = 0.5
 START_CLEARANCE_M = 0.02  # start poses with the arm nearer the wire than this are drawn again
+MAX_START_DRAWS = 200  # a reset that finds no clear start pose in this many draws is an error
 SEAT_TOL_M = 0.003
 SEAT_TOL_DEG = 3.0
 SUCCESS_BONUS = 10.0
@@ -82,6 +88,10 @@ REWARD_NO_WIRE = -2.0  # out of view: as bad as λ and θ both at the end of the
 READY_POSTURE = {"shoulder_pitch": 0.3, "elbow_pitch": -1.8, "wrist_pitch": 1.5}
 QVEL_BOUND = 3.0  # observed joint velocities are clipped to 3 x the velocity limits
 RANGE_MAX_M = 50.0  # observed ranges are clipped here (the ground is 10 m away)
+
+
+class StartPoseError(RuntimeError):
+    """No start pose clear of the wire could be drawn; the message says what to change."""
 
 
 class GroundWireGraspEnv(gym.Env):
@@ -124,6 +134,9 @@ class GroundWireGraspEnv(gym.Env):
         })
         name = lambda t, s: mujoco.mj_name2id(m, t, ARM_PREFIX + s)  # noqa: E731
         self._clamp_joint = name(mujoco.mjtObj.mjOBJ_JOINT, "clamp")
+        self._clamp_qadr = m.jnt_qposadr[self._clamp_joint]
+        #: the clamp is closed on the wire from this angle on (the robot model's numeric)
+        self.clamp_closed_rad = self._numeric("clamp_closed_rad")
         self._groove_site = name(mujoco.mjtObj.mjOBJ_SITE, "groove_center")
         geom_names = [m.geom(i).name for i in range(m.ngeom)]
         self._wire_geom = geom_names.index("wire_collision")
@@ -271,13 +284,19 @@ class GroundWireGraspEnv(gym.Env):
         m, d = sc.model, sc.data
         self._maker.apply_world(cfg)
         mujoco.mj_resetData(m, d)
-        for _ in range(50):  # the arm starts clear of the wire (the open clamp lever too)
+        for draws in range(1, MAX_START_DRAWS + 1):  # clear of the wire, the clamp lever too
             T_start, start = self._start_pose(rng)
+            start["start_redraws"] = draws - 1
             sc.set_camera_pose(T_start, self._ready_qpos)
             mujoco.mj_forward(m, d)
             clearance = self._arm_wire_clearance()
             if clearance >= START_CLEARANCE_M:
                 break
+        else:
+            raise StartPoseError(
+                f"no start pose {1000 * START_CLEARANCE_M:.0f} mm clear of the wire in "
+                f"{MAX_START_DRAWS} draws (reset seed {seed}): the start ranges leave the arm "
+                "no room; widen them or lower START_CLEARANCE_M")
         start["start_clearance_mm"] = 1000.0 * clearance
         self._q_ref = d.qpos[self._qadr].copy()
         d.ctrl[:] = self._q_ref
@@ -300,19 +319,23 @@ class GroundWireGraspEnv(gym.Env):
         dt = 1.0 / CONTROL_HZ
         self._q_ref = np.clip(self._q_ref + a * dt, self._lo, self._hi)
         d.ctrl[:] = self._q_ref
-        contacts = {"groove_contact": False, "clamp_contact": False, "obstacle_contact": False}
+        # The grasp is judged at every physics step: the clamp closed on the wire, both jaws
+        # touching it at the same instant and the wire seated, without a break for HOLD_S.
+        h = m.opt.timestep
+        obstacle = False
         for _ in range(self._substeps):
             mujoco.mj_step(m, d)
-            for k, v in self._contacts().items():
-                contacts[k] |= v
+            contacts = self._contacts()
+            obstacle |= contacts["obstacle_contact"]
+            closed = d.qpos[self._clamp_qadr] >= self.clamp_closed_rad
+            grasping = closed and contacts["groove_contact"] and contacts["clamp_contact"]
+            if grasping:
+                seat_mm, seat_deg = self._seating()
+                grasping = seat_mm <= 1000 * SEAT_TOL_M and seat_deg <= SEAT_TOL_DEG
+            self._held = self._held + h if grasping else 0.0
         self._t += dt
         obs, oracle = self._observe()
         seat_mm, seat_deg = self._seating()
-        clamp_hi = m.jnt_range[self._clamp_joint][1]
-        closed = d.qpos[m.jnt_qposadr[self._clamp_joint]] > 0.5 * clamp_hi
-        grasping = (closed and contacts["groove_contact"] and contacts["clamp_contact"]
-                    and seat_mm <= 1000 * SEAT_TOL_M and seat_deg <= SEAT_TOL_DEG)
-        self._held = self._held + dt if grasping else 0.0
         success = self._held >= HOLD_S - 1e-9
         if oracle["has_wire"]:
             align = (-abs(oracle["lambda_px"]) / REWARD_LAMBDA_PX
@@ -323,10 +346,11 @@ class GroundWireGraspEnv(gym.Env):
         terms = {"align": align, "approach": approach,
                  "success": SUCCESS_BONUS if success else 0.0}
         reward = float(sum(terms.values()))
-        terminated = bool(success or contacts["obstacle_contact"])
+        terminated = bool(success or obstacle)
         truncated = bool(not terminated and self._t >= EPISODE_S - 1e-9)
-        info = {**oracle, **contacts, "reward_terms": terms, "seat_mm": seat_mm,
-                "seat_deg": seat_deg, "clamp_closed": bool(closed), "holding_s": self._held,
+        info = {**oracle, **contacts, "obstacle_contact": obstacle, "reward_terms": terms,
+                "seat_mm": seat_mm, "seat_deg": seat_deg, "clamp_closed": bool(closed),
+                "clamp_rad": float(d.qpos[self._clamp_qadr]), "holding_s": self._held,
                 "success": bool(success), "time_s": self._t}
         return obs, reward, terminated, truncated, info
 

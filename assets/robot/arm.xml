@@ -29,6 +29,11 @@
     <numeric name="velocity_limit_wrist_pitch" data="2.5"/>
     <numeric name="velocity_limit_wrist_roll" data="3.0"/>
     <numeric name="velocity_limit_clamp" data="2.0"/>
+    <!-- The clamp is closed on the wire from this angle on (rad): its stop on a seated 16 mm
+         wire is pi/2 (the pinch roller on the wire's top; the contact's give lets it reach
+         1.58 to 1.59), and a wire sitting 1 mm high in the groove stops it some 0.02 rad
+         short. Read by the env (the grasp's success) and the controller (CLOSE to VERIFY). -->
+    <numeric name="clamp_closed_rad" data="1.56"/>
   </custom>
 
   <worldbody>

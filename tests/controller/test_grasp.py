@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from controller.arm import ArmModel
-from controller.grasp import Features, GraspController, GraspState
+from controller.grasp import CLOSED_ON_NOTHING, NOT_SEATED, Features, GraspController, GraspState
 from controller.loop import REASONS, _classify
 
 SEATED_M = 0.1  # the arm's camera-to-groove distance at home (the env's seated_depth_m)
@@ -28,12 +28,17 @@ def q_with_clamp(arm, clamp):
 
 
 SEATED = Features(True, 0.0, 0.0, SEATED_M)  # aligned and pressed into the groove
+ON_WIRE_RAD = 1.585  # where the clamp stops on a seated wire (measured in the env: 1.58-1.59)
+
+
+def on_wire_q(arm):
+    return q_with_clamp(arm, ON_WIRE_RAD)
 
 
 def close_once(ctl, arm, t):
     """From ALIGN with the wire seated: through APPROACH to CLOSE, then the clamp closes and
     VERIFY starts; returns the time after it."""
-    open_q, shut_q = q_with_clamp(arm, 0.0), q_with_clamp(arm, arm.upper[arm.q_index["clamp"]])
+    open_q, shut_q = q_with_clamp(arm, 0.0), on_wire_q(arm)
     assert ctl.state is GraspState.ALIGN
     qdot = ctl.act(open_q, SEATED, t)
     assert ctl.state is GraspState.CLOSE
@@ -47,7 +52,7 @@ def close_once(ctl, arm, t):
 def test_unconfirmed_grasps_are_retried_then_aborted(arm):
     ctl = controller(arm, max_retries=2, verify_s=1.5)
     clamp = arm.q_index["clamp"]
-    shut_q = q_with_clamp(arm, arm.upper[clamp])
+    shut_q = on_wire_q(arm)
     t = 0.0
     for attempt in range(3):
         t = close_once(ctl, arm, t)
@@ -61,7 +66,8 @@ def test_unconfirmed_grasps_are_retried_then_aborted(arm):
         assert 1.5 < waited <= 1.5 + DT + 1e-9
         if attempt < 2:
             assert ctl.state is GraspState.RETRY and ctl.retries == attempt + 1
-            assert ctl.transitions[-1].reason == "grasp not confirmed: opening to retry"
+            assert ctl.transitions[-1].reason.startswith("grasp not confirmed")
+            assert ctl.transitions[-1].reason.endswith("opening to retry")
             # RETRY opens the clamp, and realigns once it is open
             qdot = ctl.act(q_with_clamp(arm, 0.5), SEATED, t)
             assert ctl.state is GraspState.RETRY and qdot[clamp] < 0
@@ -70,7 +76,7 @@ def test_unconfirmed_grasps_are_retried_then_aborted(arm):
             assert ctl.state is GraspState.ALIGN
             t += DT
     assert ctl.state is GraspState.ABORT and ctl.retries == 2 and not ctl.limit_reached
-    assert ctl.transitions[-1].reason == "grasp not confirmed after retries"
+    assert ctl.transitions[-1].reason.endswith("no retries left")
     # ABORT stands still
     np.testing.assert_array_equal(ctl.act(shut_q, SEATED, t), 0.0)
     path = [(tr.source, tr.target) for tr in ctl.transitions]
@@ -80,13 +86,13 @@ def test_unconfirmed_grasps_are_retried_then_aborted(arm):
         [(S.VERIFY, S.ABORT)]
     times = [tr.time_s for tr in ctl.transitions]
     assert times == sorted(times)
-    assert _classify({"success": False}, ctl) == "closed on nothing"
+    assert _classify({"success": False}, ctl) == NOT_SEATED
 
 
 def test_no_retries_aborts_at_the_first_unconfirmed_grasp(arm):
     ctl = controller(arm, max_retries=0, verify_s=0.5)
     t = close_once(ctl, arm, 0.0)
-    shut_q = q_with_clamp(arm, arm.upper[arm.q_index["clamp"]])
+    shut_q = on_wire_q(arm)
     while ctl.state is GraspState.VERIFY and t < 5:
         ctl.act(shut_q, SEATED, t)
         t += DT
@@ -95,6 +101,30 @@ def test_no_retries_aborts_at_the_first_unconfirmed_grasp(arm):
     assert (verify.target, abort.source, abort.target) == (GraspState.VERIFY,) * 2 + \
         (GraspState.ABORT,)
     assert 0.5 < abort.time_s - verify.time_s <= 0.5 + DT + 1e-9  # after verify_s, not later
+
+
+def test_a_clamp_that_goes_past_the_wires_stop_closed_on_nothing(arm):
+    ctl = controller(arm, max_retries=0)
+    clamp = arm.q_index["clamp"]
+    ctl.act(q_with_clamp(arm, 0.0), SEATED, 0.0)
+    assert ctl.state is GraspState.CLOSE
+    # the clamp passes its stop on the wire and nears the joint's end: no wire in the jaw
+    ctl.act(q_with_clamp(arm, arm.upper[clamp] - 0.01), SEATED, DT)
+    assert ctl.state is GraspState.ABORT and ctl.failed_grasp == CLOSED_ON_NOTHING
+    assert _classify({"success": False}, ctl) == CLOSED_ON_NOTHING
+
+
+def test_a_clamp_that_stops_short_of_its_stop_is_not_seated(arm):
+    ctl = controller(arm, max_retries=1, close_timeout_s=2.0)
+    short_q = q_with_clamp(arm, arm.clamp_closed_rad - 0.03)  # the wire sits high in the groove
+    t = 0.0
+    while ctl.state in (GraspState.ALIGN, GraspState.APPROACH, GraspState.CLOSE) and t < 5:
+        ctl.act(short_q, SEATED, t)
+        t += DT
+    assert ctl.state is GraspState.RETRY and ctl.failed_grasp == NOT_SEATED
+    close = next(tr for tr in ctl.transitions if tr.target is GraspState.CLOSE)
+    assert 2.0 < ctl.transitions[-1].time_s - close.time_s <= 2.0 + DT + 1e-9
+    assert "short of its stop" in ctl.transitions[-1].reason
 
 
 def test_an_alignment_that_makes_no_progress_aborts_with_limit_reached(arm):
@@ -158,25 +188,38 @@ def test_no_wire_at_the_start_searches(arm):
     ctl.act(arm.home_q, Features(False), 0.0)
     assert ctl.state is GraspState.SEARCH
     assert ctl.transitions[-1].reason == "no wire in view at the start"
+    assert _classify({"success": False}, ctl) == "wire not found"
+    ctl.act(arm.home_q, Features(True, 0.0, 30.0, 0.25), DT)  # seen once, then gone
     assert _classify({"success": False}, ctl) == "wire lost"
+
+
+def test_a_new_alignment_starts_afresh(arm):
+    ctl = controller(arm)
+    ctl._retreat_blocked, ctl._retreat, ctl._at_depth_since = True, (0.1, 0.0), 1.0
+    ctl.state = GraspState.RETRY
+    ctl._go(GraspState.ALIGN, 2.0, "clamp open again")
+    assert not ctl._retreat_blocked and ctl._retreat is None
+    ctl._go(GraspState.APPROACH, 3.0, "aligned")
+    assert ctl._at_depth_since is None  # the seat wait starts again
 
 
 # -- _classify: the episode's reason -----------------------------------------------------------
 
-STATE_REASON = {
+STATE_REASON = {  # the time ran out in this state (the wire seen before)
     GraspState.SEARCH: "wire lost",
     GraspState.ALIGN: "timeout",
     GraspState.APPROACH: "timeout",
-    GraspState.CLOSE: "closed on nothing",
-    GraspState.VERIFY: "closed on nothing",
-    GraspState.RETRY: "closed on nothing",
-    GraspState.ABORT: "closed on nothing",
+    GraspState.CLOSE: "timeout",
+    GraspState.VERIFY: "timeout",
+    GraspState.RETRY: "timeout",
+    GraspState.ABORT: "timeout",
 }
 
 
-def _in_state(arm, state, limit_reached=False):
+def _in_state(arm, state, limit_reached=False, failed=None, saw=True):
     ctl = controller(arm)
-    ctl.state, ctl.limit_reached = state, limit_reached
+    ctl.state, ctl.limit_reached, ctl.failed_grasp, ctl.saw_wire = (state, limit_reached, failed,
+                                                                    saw)
     return ctl
 
 
@@ -204,4 +247,7 @@ def test_every_reason_is_reachable(arm):
            _classify({"obstacle_contact": True}, _in_state(arm, GraspState.ALIGN)),
            _classify({}, _in_state(arm, GraspState.ABORT, limit_reached=True))}
     got |= {_classify({}, _in_state(arm, s)) for s in GraspState}
+    got |= {_classify({}, _in_state(arm, GraspState.SEARCH, saw=False))}
+    got |= {_classify({}, _in_state(arm, GraspState.ABORT, failed=why))
+            for why in (CLOSED_ON_NOTHING, NOT_SEATED)}
     assert got == set(REASONS)

@@ -6,6 +6,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import sim
+from controller.arm import ArmModel
 from sim.env import CONTROL_HZ, HOLD_S, SUCCESS_BONUS
 from sim.scene import ARM_PREFIX
 
@@ -206,3 +207,80 @@ def test_a_damper_on_the_gripper_is_a_collision(env):
     sc.model.body_pos[sc.parkable["damper"]] = sc.data.site_xpos[u._groove_site]
     _, _, term, _, info = env.step(np.zeros(env.action_space.shape, np.float32))
     assert info["obstacle_contact"] and term and not info["success"]
+
+
+# -- the stricter rule: what the rule before it let pass --------------------------------------
+
+
+def _alternating(first: dict, second: dict):
+    """A fake _contacts that answers ``first`` and ``second`` by turns (one call per physics
+    step)."""
+    calls = {"n": 0}
+
+    def contacts():
+        calls["n"] += 1
+        return dict(first if calls["n"] % 2 else second)
+
+    return contacts
+
+
+def test_the_jaws_must_touch_at_the_same_instant(env, monkeypatch):
+    # groove and clamp touch by turns, never together: contacts OR-ed over the physics steps of
+    # a control step would call that a grasp
+    _closed_clamp(env)
+    groove_only = {**GOOD, "clamp_contact": False}
+    clamp_only = {**GOOD, "groove_contact": False}
+    monkeypatch.setattr(env.unwrapped, "_contacts", _alternating(groove_only, clamp_only))
+    monkeypatch.setattr(env.unwrapped, "_seating", lambda: (1.0, 1.0))
+    close = _clamp_action(env, 1.0)
+    for _ in range(2 * HOLD_STEPS):
+        _, _, term, _, info = env.step(close)
+        assert not info["success"] and not term and info["holding_s"] == 0.0
+
+
+def test_one_jaw_with_a_touch_of_the_other_is_no_grasp(env, monkeypatch):
+    # the groove holds the wire; the clamp's roller touches it on one physics step in 25
+    _closed_clamp(env)
+    calls = {"n": 0}
+
+    def contacts():
+        calls["n"] += 1
+        return {**GOOD, "clamp_contact": calls["n"] % 25 == 0}
+
+    monkeypatch.setattr(env.unwrapped, "_contacts", contacts)
+    monkeypatch.setattr(env.unwrapped, "_seating", lambda: (1.0, 1.0))
+    close = _clamp_action(env, 1.0)
+    for _ in range(2 * HOLD_STEPS):
+        _, _, term, _, info = env.step(close)
+        assert not info["success"] and not term
+        assert info["holding_s"] <= 1.0 / 500 + 1e-12  # at most the one physics step
+
+
+def test_a_half_closed_clamp_is_no_grasp(env, monkeypatch):
+    # the clamp stopped at 0.9 rad (more than half its travel, far short of its stop on the
+    # wire): both jaws "touching" and the wire seated do not make that a grasp
+    env.reset(seed=3, options={"images": False})
+    u = env.unwrapped
+    close, hold = _clamp_action(env, 1.0), np.zeros(env.action_space.shape, np.float32)
+    for _ in range(40):
+        *_, info = env.step(close)
+        if info["clamp_rad"] >= 0.85:
+            break
+    assert 0.85 <= info["clamp_rad"] < u.clamp_closed_rad
+    assert info["clamp_rad"] > 0.5 * u._hi[list(u._act_joint).index(u._clamp_joint)]
+    _fake(monkeypatch, env)
+    for _ in range(2 * HOLD_STEPS):
+        _, _, term, _, info = env.step(hold)
+        assert info["clamp_rad"] < u.clamp_closed_rad
+        assert not info["clamp_closed"] and not info["success"] and not term
+
+
+def test_the_controller_closes_to_the_envs_threshold(env):
+    assert ArmModel().clamp_closed_rad == env.unwrapped.clamp_closed_rad == pytest.approx(1.56)
+
+
+def test_start_poses_drawn_again_are_counted(env):
+    redraws = [env.reset(seed=s, options={"images": False})[1]["start"]["start_redraws"]
+               for s in range(40)]
+    assert all(isinstance(r, int) and r >= 0 for r in redraws)
+    assert any(r > 0 for r in redraws)  # starts hooked on the wire happen and are drawn again
