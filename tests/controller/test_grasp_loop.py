@@ -38,7 +38,8 @@ def test_rows_name_the_episode_and_its_draws(oracle_runs):
                 "reason", "transitions", "realtime_factor", "seat_mm"):
         assert key in rows[0]
     grasped = next(r for r in rows if r["success"])
-    assert "verify" in grasped["transitions"] and grasped["last_transition"] == "clamp closed"
+    assert "verify" in grasped["transitions"]
+    assert grasped["last_transition"].startswith("clamp closed on the wire (1.5")
 
 
 def test_joint_and_velocity_limits_hold_on_every_step(oracle_runs):
