@@ -27,6 +27,7 @@ from .svm import RBFDecision
 
 __all__ = [
     "Detection", "Params", "Detector", "load", "bundled_model_path", "detection_from_centres",
+    "with_patches",
 ]
 
 #: The file name of each trained method's bundled model in ``assets/models``.
@@ -88,6 +89,9 @@ class Detection:
     For drawing: ``centres_uv`` (K, 2) centres of the positive patches, ``inliers`` (K,) mask of
     the RANSAC inliers among them, ``endpoints_uv`` (2, 2) where the line meets the top and
     bottom rows (None without a line), ``c`` the filter constant used (nan when off).
+    A patch method also gives its grid, for patch-level figures: ``patch_boxes`` (N, 2) the
+    top-left (row, col) of every grid patch of side ``patch_size``, ``patch_positive`` (N,)
+    those it called wire, ``patch_counted`` (N,) those it did not disregard (off the robot).
     """
 
     found: bool
@@ -100,6 +104,10 @@ class Detection:
     inliers: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     endpoints_uv: np.ndarray | None = None
     c: float = float("nan")
+    patch_boxes: np.ndarray | None = None
+    patch_positive: np.ndarray | None = None
+    patch_counted: np.ndarray | None = None
+    patch_size: int = 0
 
     def as_dict(self) -> dict:
         """The JSON face: found, theta_deg, lambda_px (docs/CONVENTIONS.md §4 `detect`)."""
@@ -165,6 +173,14 @@ def detection_from_centres(
     )
 
 
+def with_patches(d: Detection, boxes, positive, m: int, shape, ignore) -> Detection:
+    """``d`` with the grid decisions that led to it (Detection's patch fields)."""
+    counted = (np.ones(len(boxes), bool) if ignore is None
+               else ~points_on_mask(ignore, box_centres_uv(boxes, m), shape))
+    return dataclasses.replace(d, patch_boxes=np.asarray(boxes), patch_positive=positive,
+                               patch_counted=counted, patch_size=int(m))
+
+
 class Detector:
     """AHSL detector: a trained RBF decision plus the method's parameters."""
 
@@ -217,13 +233,14 @@ class Detector:
                                  ignore=None):
         """Positive patches → RANSAC line → Detection (the thresholds applied)."""
         p = self.params
-        return detection_from_centres(
+        d = detection_from_centres(
             box_centres_uv(boxes[dec > 0], p.m), shape, n_patches=len(boxes),
             threshold_px=p.ransac_threshold_px, iterations=p.ransac_iterations,
             min_positives=p.min_positives, min_inliers=p.min_inliers,
             max_abs_theta_deg=p.max_abs_theta_deg, c=c, rng=rng,
             centre_pairs=p.centre_pairs, ignore=ignore,
         )
+        return with_patches(d, boxes, dec > 0, p.m, shape, ignore)
 
     # -- persistence -------------------------------------------------------------------
     def with_params(self, **changes) -> Detector:

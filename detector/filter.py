@@ -8,14 +8,25 @@ transfer function
 where D is the distance of frequency (u, v) from the origin of the centred spectrum and
 D0 = round(0.15 · min(H, W)) (36 at 240 × 320), the inverse transform and ``expm1``.
 
-The constant c (eq. 4) is ``Mag1 / Mag2``: the largest over the second-largest value of the
-magnitude spectrum |F| of the ``log1p`` image (DC included, no log scaling of |F|), read in
-the D0 × D0 window around the origin of the centred spectrum (frequencies −D0//2 .. D0 − D0//2
-− 1 along each axis; for D0 = 36, −18..17). Mag1 is in practice the DC term. When Mag2 is
-zero (a constant image) c is set to ``C_MAX``; c is always finite and ≥ 1.
+The constant c (eq. 4) is ``Mag1 / Mag2``, "the i-th largest value in the square window" of
+the spectrum, read in the D0 × D0 window around the origin of the centred spectrum of the
+``log1p`` image (frequencies −D0//2 .. D0 − D0//2 − 1 along each axis; for D0 = 36, −18..17),
+DC included. The paper does not say which spectrum; two readings:
 
-Modes: ``'adaptive'`` (c per image, as above), ``'fixed'`` (c = 0.9, the paper's Table II
-control) and ``'off'`` (no filtering).
+- ``'adaptive'`` (the default): the values of the *spectrum diagram*, the log-magnitude
+  spectrum ``log(1 + |F|)`` that is the usual picture of a spectrum. c comes out 1.3 to 1.5 on
+  the synthetic frames, beside the paper's fixed c = 0.9 "set empirically" for the same role:
+  the reading the paper's own numbers support (a fixed alternative of 0.9 makes sense only on
+  the scale the adaptive c takes).
+- ``'adaptive-abs'``: the magnitudes |F| themselves. Mag1 is then the DC term and c comes out
+  20 to 110, some 20 to 120 times the paper's fixed value: "adaptive" and "fixed" would be two
+  very different filters. Kept selectable for comparison (``wiregrasp reproduce`` measures
+  both).
+
+When Mag2 is zero (a constant image) c is set to ``C_MAX``; c is always finite and ≥ 1.
+
+Modes: ``'adaptive'`` and ``'adaptive-abs'`` (c per image, as above), ``'fixed'`` (c = 0.9,
+the paper's Table II control) and ``'off'`` (no filtering).
 
 Output range: the filtered image g is stretched linearly to the full uint8 range,
 ``round(255 · (g − min g) / (max g − min g))``, so the LBP and the 256-level global features
@@ -37,9 +48,11 @@ import scipy.fft
 
 from ._validate import as_gray_uint8, check_choice
 
-__all__ = ["homomorphic", "adaptive_c", "window_side", "MODES", "GAMMA_H", "GAMMA_L", "FIXED_C"]
+__all__ = ["homomorphic", "adaptive_c", "window_side", "MODES", "ADAPTIVE", "GAMMA_H", "GAMMA_L",
+           "FIXED_C"]
 
-MODES = ("adaptive", "fixed", "off")
+MODES = ("adaptive", "adaptive-abs", "fixed", "off")
+ADAPTIVE = ("adaptive", "adaptive-abs")
 GAMMA_H = 1.1
 GAMMA_L = 0.5
 FIXED_C = 0.9
@@ -69,13 +82,15 @@ def _grid(shape: tuple[int, int]):
     return d2 / float(d0 * d0), d0, fr, fc_pos, fc_neg
 
 
-def _c_from_spectrum(F: np.ndarray, shape: tuple[int, int]) -> float:
+def _c_from_spectrum(F: np.ndarray, shape: tuple[int, int], mode: str = "adaptive") -> float:
     _, _, fr, fc_pos, fc_neg = _grid(shape)
     # columns of non-negative frequency straight from the half spectrum; negative ones from
     # the Hermitian mirror |F(u, -q)| = |F(-u, q)| of a real image
     pos = np.abs(F[np.ix_(fr, fc_pos)])
     neg = np.abs(F[np.ix_((-fr) % shape[0], fc_neg)])
     window = np.concatenate([pos, neg], axis=1).ravel()
+    if mode == "adaptive":  # the spectrum diagram's values: log(1 + |F|)
+        window = np.log1p(window)
     if window.size < 2:
         return C_MAX
     top2 = np.partition(window, window.size - 2)[-2:]
@@ -85,11 +100,13 @@ def _c_from_spectrum(F: np.ndarray, shape: tuple[int, int]) -> float:
     return float(min(mag1 / mag2, C_MAX))
 
 
-def adaptive_c(gray) -> float:
-    """c = Mag1 / Mag2 of eq. 4 for a grey image (see the module docstring for the spectrum)."""
+def adaptive_c(gray, mode: str = "adaptive") -> float:
+    """c = Mag1 / Mag2 of eq. 4 for a grey image, in one of the readings ``ADAPTIVE`` (see the
+    module docstring)."""
     img = as_gray_uint8(gray, name="gray")
+    check_choice("mode", mode, ADAPTIVE)
     F = scipy.fft.rfft2(np.log1p(img.astype(np.float64)), workers=1)
-    return _c_from_spectrum(F, img.shape)
+    return _c_from_spectrum(F, img.shape, mode)
 
 
 def homomorphic(gray, mode: str = "adaptive") -> np.ndarray:
@@ -106,7 +123,7 @@ def _homomorphic(img: np.ndarray, mode: str) -> tuple[np.ndarray, float]:
     shape = img.shape
     z = _LOG1P[img]  # ln(1 + I) of a uint8 image through a 256-entry table
     F = scipy.fft.rfft2(z, workers=1)
-    c = _c_from_spectrum(F, shape) if mode == "adaptive" else FIXED_C
+    c = _c_from_spectrum(F, shape, mode) if mode in ADAPTIVE else FIXED_C
     d2n, *_ = _grid(shape)
     Hf = (GAMMA_H - GAMMA_L) * (1.0 - np.exp(-c * d2n)) + GAMMA_L
     F *= Hf

@@ -7,7 +7,8 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["THETA_TOL_DEG", "LAMBDA_TOL_PX", "theta_error_deg", "is_correct", "evaluate"]
+__all__ = ["THETA_TOL_DEG", "LAMBDA_TOL_PX", "OUTCOMES", "theta_error_deg", "is_correct",
+           "outcome", "frame_groups", "patch_counts", "evaluate"]
 
 THETA_TOL_DEG = 3.0
 LAMBDA_TOL_PX = 5.0
@@ -32,68 +33,161 @@ def is_correct(found: bool, theta_deg: float, lambda_px: float, label: Mapping) 
     )
 
 
-def evaluate(
-    detect_fn: Callable, frames: Iterable[tuple[np.ndarray, Mapping]], *, method: str = "ahsl"
-) -> dict:
-    """Run ``detect_fn(image) -> Detection`` over ``(image, label)`` pairs and score it.
+WIDTH_BINS_PX = (15.0, 20.0, 25.0)  # the sets' wires are 12 to 30 px wide at the centre row
+DEPTH_BINS_M = (0.15, 0.2, 0.25)  # ... 0.11 to 0.28 m away
+OUTCOMES = ("correct", "miss", "wrong line", "false alarm")
 
-    ``label`` has docs/CONVENTIONS.md §3 keys ``has_wire, theta_deg, lambda_px`` and optionally
-    ``light_bucket``. Returns a JSON-able dict: method, n, correct, accuracy, ms_per_frame
-    (time inside ``detect_fn`` only), by_light_bucket {bucket: {n, correct, accuracy}},
-    wire / no_wire {n, correct, accuracy}, misses (wire frames reported as no wire),
-    wrong_line (wire found outside tolerance), false_alarms (no-wire frames with a wire
-    reported), mean_abs_dtheta_deg / mean_abs_dlambda_px over wire frames that were found.
+
+def _bin(x: float, edges: tuple[float, ...], unit: str) -> str:
+    lo = None
+    for e in edges:
+        if x < e:
+            return f"< {e:g} {unit}" if lo is None else f"{lo:g}-{e:g} {unit}"
+        lo = e
+    return f">= {edges[-1]:g} {unit}"
+
+
+def _bins(edges: tuple[float, ...], unit: str) -> list[str]:
+    """Every group name :func:`_bin` gives, in order, then "no wire"."""
+    return [_bin(x, edges, unit) for x in (edges[0] - 1, *edges)] + ["no wire"]
+
+
+_ORDER = {"width": _bins(WIDTH_BINS_PX, "px"), "depth": _bins(DEPTH_BINS_M, "m")}
+
+
+def frame_groups(label: Mapping) -> dict[str, str]:
+    """The groups a frame is counted in for the breakdowns: wire width and depth (wire frames;
+    "no wire" otherwise), lighting bucket, obstacle and set (when the label has them)."""
+    has = bool(int(label["has_wire"]))
+    out = {"width": _bin(float(label["wire_width_px"]), WIDTH_BINS_PX, "px") if has and
+           "wire_width_px" in label else "no wire",
+           "depth": _bin(float(label["depth_m"]), DEPTH_BINS_M, "m") if has and
+           "depth_m" in label else "no wire"}
+    for key, name in (("light", "light_bucket"), ("obstacle", "obstacle"), ("set", "set")):
+        if label.get(name) not in (None, ""):
+            out[key] = str(label[name])
+    return out
+
+
+def outcome(found: bool, theta_deg: float, lambda_px: float, label: Mapping) -> str:
+    """correct, miss (a wire frame reported empty), wrong line (a line outside 3 deg / 5 px)
+    or false alarm (a line on a frame without a wire)."""
+    if is_correct(found, theta_deg, lambda_px, label):
+        return "correct"
+    if int(label["has_wire"]):
+        return "wrong line" if found else "miss"
+    return "false alarm"
+
+
+def patch_counts(det, mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    """(true positives, false negatives, false positives, true negatives) of a patch method's
+    grid decisions on one frame against its wire ``mask`` ((H, W), nonzero on wire pixels): a
+    grid patch is wire when at least half its pixels are wire, background when none is;
+    patches in between, and patches the method disregarded (the robot's own body), are not
+    counted. None for a method without patch decisions."""
+    boxes, positive, m = det.patch_boxes, det.patch_positive, det.patch_size
+    if boxes is None or positive is None or not m:
+        return None
+    wire = (np.asarray(mask) > 0).astype(np.int32)
+    ii = np.pad(wire.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
+    r, c = boxes[:, 0], boxes[:, 1]
+    inside = ii[r + m, c + m] - ii[r, c + m] - ii[r + m, c] + ii[r, c]
+    counted = det.patch_counted if det.patch_counted is not None else np.ones(len(boxes), bool)
+    pos = (inside * 2 >= m * m) & counted
+    neg = (inside == 0) & counted
+    return (int((positive & pos).sum()), int((~positive & pos).sum()),
+            int((positive & neg).sum()), int((~positive & neg).sum()))
+
+
+def _rate(k: int, n: int) -> float:
+    return float(k / n) if n else float("nan")
+
+
+def evaluate(
+    detect_fn: Callable, frames: Iterable[tuple], *, method: str = "ahsl"
+) -> dict:
+    """Run ``detect_fn(input) -> Detection`` over ``(input, label)`` or ``(input, label,
+    mask)`` and score it (docs/CONVENTIONS.md §1).
+
+    ``label`` has the keys ``has_wire, theta_deg, lambda_px`` and, for the breakdowns,
+    ``wire_width_px``, ``depth_m``, ``light_bucket``, ``obstacle``, ``set``, ``index``.
+    Returns a JSON-able dict: method, n, correct, accuracy, ms_per_frame (time inside
+    ``detect_fn`` only); wire / no_wire {n, correct, accuracy}; misses, wrong_line,
+    false_alarms; mean_abs_dtheta_deg / mean_abs_dlambda_px over wire frames where a line was
+    found; ``by`` {width, depth, light, obstacle, set: {group: {n, correct, accuracy}}} (and
+    by_light_bucket, the light breakdown); with masks and a patch method, ``patches``
+    {true_positive_rate, false_positive_rate, precision, per_frame_false, per_frame_true};
+    and ``frames``, one record per frame (index, outcome, found, θ, λ, errors).
     """
-    n = correct = misses = wrong = false_alarms = 0
+    n = correct = 0
+    counts = dict.fromkeys(OUTCOMES, 0)
     dtheta: list[float] = []
     dlambda: list[float] = []
-    buckets: dict[str, list[int]] = {}
+    by: dict[str, dict[str, list[int]]] = {}
     groups = {"wire": [0, 0], "no_wire": [0, 0]}
+    tp = fn = fp = tn = 0
+    patch_frames = 0
+    records = []
     elapsed = 0.0
-    for image, label in frames:
+    for k, item in enumerate(frames):
+        image, label = item[0], item[1]
+        mask = item[2] if len(item) > 2 else None
         t0 = time.perf_counter()
         d = detect_fn(image)
         elapsed += time.perf_counter() - t0
-        ok = is_correct(d.found, d.theta_deg, d.lambda_px, label)
+        what = outcome(d.found, d.theta_deg, d.lambda_px, label)
+        ok = what == "correct"
         has = bool(int(label["has_wire"]))
         n += 1
         correct += ok
+        counts[what] += 1
         g = groups["wire" if has else "no_wire"]
         g[0] += 1
         g[1] += ok
-        if has and not d.found:
-            misses += 1
-        elif has and d.found:
-            dtheta.append(theta_error_deg(d.theta_deg, label["theta_deg"]))
-            dlambda.append(abs(float(d.lambda_px) - float(label["lambda_px"])))
-            wrong += not ok
-        elif d.found:
-            false_alarms += 1
-        if label.get("light_bucket") not in (None, ""):
-            b = buckets.setdefault(str(label["light_bucket"]), [0, 0])
+        rec = {"index": int(label.get("index", k)), "outcome": what, "found": bool(d.found),
+               "theta_deg": float(d.theta_deg), "lambda_px": float(d.lambda_px)}
+        if has and d.found:
+            rec["dtheta_deg"] = theta_error_deg(d.theta_deg, label["theta_deg"])
+            rec["dlambda_px"] = abs(float(d.lambda_px) - float(label["lambda_px"]))
+            dtheta.append(rec["dtheta_deg"])
+            dlambda.append(rec["dlambda_px"])
+        records.append(rec)
+        for key, grp in frame_groups(label).items():
+            b = by.setdefault(key, {}).setdefault(grp, [0, 0])
             b[0] += 1
             b[1] += ok
+        pc = patch_counts(d, mask) if mask is not None else None
+        if pc is not None:
+            tp, fn, fp, tn = tp + pc[0], fn + pc[1], fp + pc[2], tn + pc[3]
+            patch_frames += 1
 
-    def acc(c, k):
-        return float(c / k) if k else float("nan")
+    def table(rows: dict[str, list[int]], key: str = "") -> dict:
+        order = _ORDER.get(key, [])
+        keys = sorted(rows, key=lambda g: (order.index(g) if g in order else len(order), g))
+        return {k: {"n": rows[k][0], "correct": rows[k][1],
+                    "accuracy": _rate(rows[k][1], rows[k][0])} for k in keys}
 
-    return {
+    res = {
         "method": method,
         "n": n,
         "correct": int(correct),
-        "accuracy": acc(correct, n),
+        "accuracy": _rate(correct, n),
         "ms_per_frame": 1000.0 * elapsed / n if n else float("nan"),
-        "by_light_bucket": {
-            k: {"n": v[0], "correct": v[1], "accuracy": acc(v[1], v[0])}
-            for k, v in sorted(buckets.items())
-        },
-        "wire": {"n": groups["wire"][0], "correct": groups["wire"][1],
-                 "accuracy": acc(groups["wire"][1], groups["wire"][0])},
-        "no_wire": {"n": groups["no_wire"][0], "correct": groups["no_wire"][1],
-                    "accuracy": acc(groups["no_wire"][1], groups["no_wire"][0])},
-        "misses": misses,
-        "wrong_line": wrong,
-        "false_alarms": false_alarms,
+        "wire": table({"wire": groups["wire"]})["wire"],
+        "no_wire": table({"no_wire": groups["no_wire"]})["no_wire"],
+        "misses": counts["miss"],
+        "wrong_line": counts["wrong line"],
+        "false_alarms": counts["false alarm"],
         "mean_abs_dtheta_deg": float(np.mean(dtheta)) if dtheta else float("nan"),
         "mean_abs_dlambda_px": float(np.mean(dlambda)) if dlambda else float("nan"),
-    }  # fmt: skip
+        "by": {key: table(rows, key) for key, rows in by.items()},
+        "frames": records,
+    }
+    res["by_light_bucket"] = res["by"].get("light", {})
+    if patch_frames:
+        res["patches"] = {
+            "frames": patch_frames, "true_positive_rate": _rate(tp, tp + fn),
+            "false_positive_rate": _rate(fp, fp + tn), "precision": _rate(tp, tp + fp),
+            "per_frame_true": (tp + fn) / patch_frames, "per_frame_false": fp / patch_frames,
+        }
+    return res

@@ -265,8 +265,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="detector method to train (default ahsl)")
     t.add_argument("--beta", type=_fraction, default=0.2,
                    help="mixing coefficient of global features, eq. 12 (default 0.2)")
-    t.add_argument("--filter", choices=["adaptive", "fixed", "off"], default="adaptive",
-                   help="homomorphic filter: adaptive c, fixed c = 0.9, or none (Table II)")
+    t.add_argument("--filter", choices=["adaptive", "adaptive-abs", "fixed", "off"],
+                   default="adaptive",
+                   help="homomorphic filter: adaptive c read on the log-magnitude spectrum "
+                        "(default), adaptive c read on |F|, fixed c = 0.9, or none (Table II)")
     t.add_argument("--patch-size", type=_positive_int, default=12, help="patch side m (px)")
     t.add_argument("--lbp-points", type=_positive_int, default=16, help="LBP P (default 16)")
     t.add_argument("--lbp-radius", type=float, default=2.0, help="LBP R (default 2)")

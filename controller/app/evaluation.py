@@ -24,8 +24,8 @@ def evaluate_dataset(method: str, data: str | Path, model: str | None = None,
     ds = open_dataset(data)
     det = make_detector(method, model, ds)
     n = min(len(ds), limit) if limit else len(ds)
-    frames = tqdm(frame_inputs(method, ds, n), total=n, desc=f"evaluate {method}",
-                  unit="frame", disable=not progress)
+    frames = tqdm(frame_inputs(method, ds, n, masks=method != "rangefinder"), total=n,
+                  desc=f"evaluate {method}", unit="frame", disable=not progress)
     res = detector.evaluate(det.detect, frames, method=method)
     res["data"] = str(data)
     res["set"] = ds.set
@@ -36,21 +36,27 @@ def format_evaluation(res: dict) -> str:
     """The figures of an evaluation as a few lines of text."""
     lines = [f"{res['method']}: accuracy {res['accuracy']:.3f} ({res['correct']}/{res['n']}), "
              f"{res['ms_per_frame']:.2f} ms/frame"]
-    buckets = res.get("by_light_bucket") or {}
-    if buckets:
-        lines.append("  by lighting: " + ", ".join(
-            f"{k} {v['accuracy']:.3f} (n={v['n']})" for k, v in buckets.items()))
     parts = [f"{k.replace('_', '-')} {res[k]['accuracy']:.3f} (n={res[k]['n']})"
              for k in ("wire", "no_wire") if isinstance(res.get(k), dict)]
     if parts:
         lines.append("  frames with a wire / without: " + ", ".join(parts))
-    extra = {k: res[k] for k in ("mean_abs_dtheta_deg", "mean_abs_dlambda_px", "misses",
-                                 "wrong_line", "false_alarms") if k in res}
-    if extra:
-        lines.append("  " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
-                                      for k, v in extra.items()))
-    lines.append("  (mean |dtheta|, |dlambda| over wire frames where a line was found; misses: "
-                 "wire frames reported empty; wrong-line: a line outside 3 deg / 5 px)")
+    for key, title in (("width", "by wire width"), ("depth", "by depth"),
+                       ("light", "by lighting"), ("obstacle", "by obstacle"), ("set", "by set")):
+        groups = res.get("by", {}).get(key)
+        if groups:
+            lines.append(f"  {title}: " + ", ".join(
+                f"{k} {v['accuracy']:.3f} (n={v['n']})" for k, v in groups.items()))
+    lines.append(f"  misses {res['misses']}, wrong line {res['wrong_line']}, false alarms "
+                 f"{res['false_alarms']}; over wire frames with a line: mean |dtheta| "
+                 f"{res['mean_abs_dtheta_deg']:.2f} deg, mean |dlambda| "
+                 f"{res['mean_abs_dlambda_px']:.2f} px")
+    p = res.get("patches")
+    if p:
+        lines.append(f"  patches (grid patches at least half wire vs none; the robot's own "
+                     f"disregarded): true-positive rate {p['true_positive_rate']:.3f}, "
+                     f"false-positive rate {p['false_positive_rate']:.3f}, precision "
+                     f"{p['precision']:.3f}; per frame {p['per_frame_true']:.1f} wire patches, "
+                     f"{p['per_frame_false']:.1f} false ones")
     return "\n".join(lines)
 
 

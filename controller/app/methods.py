@@ -100,14 +100,15 @@ def range_readings(row: dict, names: list[str]) -> np.ndarray:
     return np.array([by_name[n] for n in names])
 
 
-def frame_inputs(method: str, ds, n: int | None = None) -> Iterator[tuple[object, dict]]:
-    """(input, label row) for the first ``n`` frames of data set ``ds``."""
+def frame_inputs(method: str, ds, n: int | None = None, *, masks: bool = False
+                 ) -> Iterator[tuple]:
+    """(input, label row) for the first ``n`` frames of data set ``ds``, or (input, label row,
+    wire mask) with ``masks`` (for the patch-level figures)."""
     _check(method)
     count = len(ds) if n is None else min(n, len(ds))
-    if method == "rangefinder":
-        names = list(ds.manifest["config"]["rangefinders"]["names"])
-        for i in range(count):
-            yield range_readings(ds.rows[i], names), ds.rows[i]
-    else:
-        for i in range(count):
-            yield ds.image(i), ds.rows[i]
+    names = list(ds.manifest["config"]["rangefinders"]["names"]) if method == "rangefinder" \
+        else None
+    for i in range(count):
+        row = ds.rows[i]
+        data = range_readings(row, names) if names is not None else ds.image(i)
+        yield (data, row, ds.mask(i)) if masks else (data, row)

@@ -51,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from .._validate import DetectorError, as_gray_uint8, check_int
-from ..core import Detection, detection_from_centres
+from ..core import Detection, detection_from_centres, with_patches
 from ..metrics import is_correct
 from ..model import load_model_file, save_model_file
 from ..patches import box_centres_uv, check_boxes, grid_boxes, patch_index, stride
@@ -280,7 +280,7 @@ class HogSvmDetector:
     def _from_decisions(self, boxes, dec, shape, *, rng=None, loose: bool = False,
                         ignore=None) -> Detection:
         p = self.params
-        return detection_from_centres(
+        d = detection_from_centres(
             box_centres_uv(boxes[dec > 0], p.m),
             shape,
             n_patches=len(boxes),
@@ -293,6 +293,7 @@ class HogSvmDetector:
             centre_pairs=p.centre_pairs,
             ignore=ignore,
         )
+        return with_patches(d, boxes, dec > 0, p.m, shape, ignore)
 
     def with_params(self, **changes) -> HogSvmDetector:
         """A copy with some parameters changed (e.g. thresholds); the SVM is shared."""

@@ -61,6 +61,42 @@ def test_evaluate_counts_every_kind_of_answer():
     assert res["mean_abs_dtheta_deg"] == pytest.approx((2.0 + 1.5 + 0.0) / 3)
     assert res["mean_abs_dlambda_px"] == pytest.approx((4.0 + 0.0 + 20.0) / 3)
     assert math.isfinite(res["ms_per_frame"]) and res["ms_per_frame"] >= 0
+    assert [r["outcome"] for r in res["frames"]] == ["correct", "correct", "wrong line", "miss",
+                                                     "correct", "false alarm"]
+
+
+def test_evaluate_breaks_the_accuracy_down_and_counts_patches():
+    wire = {"has_wire": 1, "theta_deg": 0.0, "lambda_px": 0.0, "set": "A", "obstacle": "none"}
+    mask = np.zeros((24, 36), np.uint8)
+    mask[:, 12:24] = 255  # a vertical wire 12 px wide: grid patches of 12 px on it or off it
+    boxes = np.array([[0, 0], [0, 12], [0, 24], [12, 12], [12, 6], [12, 3]])
+    # off, on, off, on, half on (counts as wire), a quarter on (neither: not counted)
+    positive = np.array([True, True, False, False, True, True])
+    counted = np.ones(6, bool)
+    det = detector.Detection(True, 0.5, 1.0, patch_boxes=boxes, patch_positive=positive,
+                             patch_counted=counted, patch_size=12)
+    frames = [(det, {**wire, "wire_width_px": 13.0, "depth_m": 0.26}, mask),
+              (det, {**wire, "wire_width_px": 26.0, "depth_m": 0.12, "set": "B",
+                     "obstacle": "damper", "lambda_px": 9.0}, mask)]
+    res = detector.evaluate(lambda d: d, frames)
+    by = res["by"]
+    assert list(by["width"]) == ["< 15 px", ">= 25 px"]
+    assert by["width"]["< 15 px"]["accuracy"] == 1.0 and by["width"][">= 25 px"]["correct"] == 0
+    assert list(by["depth"]) == ["< 0.15 m", ">= 0.25 m"]
+    assert by["set"] == {"A": {"n": 1, "correct": 1, "accuracy": 1.0},
+                         "B": {"n": 1, "correct": 0, "accuracy": 0.0}}
+    assert by["obstacle"]["damper"]["correct"] == 0
+    # per frame 3 wire patches (2 found), 2 background ones (1 called wire)
+    p = res["patches"]
+    assert p["frames"] == 2 and p["per_frame_true"] == 3 and p["per_frame_false"] == 1
+    assert p["true_positive_rate"] == pytest.approx(2 / 3)
+    assert p["false_positive_rate"] == 0.5 and p["precision"] == pytest.approx(2 / 3)
+    # a patch the method disregarded (the robot's) is not counted
+    det2 = detector.Detection(True, 0.5, 1.0, patch_boxes=boxes, patch_positive=positive,
+                              patch_counted=np.array([False, True, True, True, True, True]),
+                              patch_size=12)
+    p2 = detector.evaluate(lambda d: d, [(det2, frames[0][1], mask)])["patches"]
+    assert p2["false_positive_rate"] == 0.0 and p2["precision"] == 1.0
 
 
 def test_evaluate_scores_the_trained_detector(trained):

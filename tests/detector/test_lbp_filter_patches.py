@@ -33,13 +33,16 @@ def test_filter_adaptive_c_and_off_mode():
     rng = np.random.default_rng(0)
     img = rng.integers(0, 256, (240, 320), dtype=np.uint8)
     c = detector.adaptive_c(img)
-    assert np.isfinite(c) and c >= 1
+    c_abs = detector.adaptive_c(img, "adaptive-abs")
+    assert np.isfinite(c) and c >= 1 and c_abs > c
     assert window_side(img.shape) == 36
-    # the real-FFT recipe equals the centred full-FFT one of the paper
+    # the real-FFT recipe equals the centred full-FFT one of the paper, in both readings: the
+    # log-magnitude spectrum (the spectrum diagram) and |F|
     z = np.log1p(img.astype(float))
     Fc = np.fft.fftshift(np.fft.fft2(z))
     win = np.sort(np.abs(Fc[120 - 18 : 120 + 18, 160 - 18 : 160 + 18]).ravel())
-    assert c == pytest.approx(win[-1] / win[-2], rel=1e-9)
+    assert c_abs == pytest.approx(win[-1] / win[-2], rel=1e-9)
+    assert c == pytest.approx(np.log1p(win[-1]) / np.log1p(win[-2]), rel=1e-9)
     v, u = np.mgrid[0:240, 0:320]
     H = 0.6 * (1 - np.exp(-c * ((v - 120) ** 2 + (u - 160) ** 2) / 36**2)) + 0.5
     g = np.expm1(np.real(np.fft.ifft2(np.fft.ifftshift(Fc * H))))
