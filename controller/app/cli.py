@@ -137,9 +137,13 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    if args.gallery and not str(args.gallery).lower().endswith(".png"):
+        raise UsageError(f"--gallery {args.gallery}: give a path ending in .png")
     res = evaluate_dataset(args.method, args.data, args.model, args.limit,
-                           progress=not args.quiet)
+                           progress=not args.quiet, gallery_png=args.gallery)
     print(format_evaluation(res))
+    if args.gallery:
+        print(f"  the worst frames: {res['gallery']}")
     _write_json(args.json, res)
     return 0
 
@@ -297,6 +301,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--method", default="ahsl", choices=METHODS,
                    help="detection method (default ahsl)")
     e.add_argument("--limit", type=_positive_int, default=None, help="first N frames only")
+    e.add_argument("--gallery", metavar="PNG", default=None,
+                   help="draw the worst frames (true and detected lines, positive patches, "
+                        "inliers, why each is wrong) into this PNG")
     common(e)
     e.set_defaults(func=cmd_evaluate)
 

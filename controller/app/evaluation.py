@@ -6,21 +6,29 @@ from __future__ import annotations
 from pathlib import Path
 
 import cv2
+import numpy as np
 from tqdm import tqdm
 
 import detector
+from sim.contact import contact_sheet, draw_line
 from sim.dataset import open_dataset
 
 from .errors import UsageError
 from .methods import frame_inputs, make_detector
 
-__all__ = ["evaluate_dataset", "format_evaluation", "read_image", "detect_images"]
+__all__ = ["evaluate_dataset", "format_evaluation", "read_image", "detect_images",
+           "worst_frames", "gallery"]
+
+GALLERY_FRAMES = 24  # the worst frames a gallery shows (4 columns)
+_OUTCOME_RANK = {"false alarm": 0, "miss": 1, "wrong line": 2, "correct": 3}
 
 
 def evaluate_dataset(method: str, data: str | Path, model: str | None = None,
-                     limit: int | None = None, progress: bool = True) -> dict:
+                     limit: int | None = None, progress: bool = True,
+                     gallery_png: str | Path | None = None) -> dict:
     """Accuracy (docs/CONVENTIONS.md §1) of ``method`` on the first ``limit`` frames of data set
-    ``data`` (all by default): the figures of :func:`detector.evaluate`, with the set."""
+    ``data`` (all by default): the figures of :func:`detector.evaluate`, with the set; and,
+    with ``gallery_png``, the worst frames drawn into that PNG (:func:`gallery`)."""
     ds = open_dataset(data)
     det = make_detector(method, model, ds)
     n = min(len(ds), limit) if limit else len(ds)
@@ -29,7 +37,57 @@ def evaluate_dataset(method: str, data: str | Path, model: str | None = None,
     res = detector.evaluate(det.detect, frames, method=method)
     res["data"] = str(data)
     res["set"] = ds.set
+    if gallery_png is not None:
+        if method == "rangefinder":
+            raise UsageError("--gallery draws camera frames: use it with a vision method")
+        res["gallery"] = str(gallery(det, ds, res["frames"], gallery_png))
     return res
+
+
+def worst_frames(records: list[dict], count: int = GALLERY_FRAMES) -> list[dict]:
+    """The ``count`` worst of an evaluation's per-frame records: false alarms, then misses,
+    then wrong lines by their error (λ px + 5 x θ deg), then correct frames by theirs."""
+    def badness(r: dict) -> tuple:
+        err = r.get("dlambda_px", 0.0) + 5.0 * r.get("dtheta_deg", 0.0)
+        return _OUTCOME_RANK[r["outcome"]], -err
+    return sorted(records, key=badness)[:count]
+
+
+def _tile(image: np.ndarray, row: dict, d, outcome: str) -> np.ndarray:
+    img = np.ascontiguousarray(image.copy())
+    for (u, v), inl in zip(np.rint(d.centres_uv).astype(int), d.inliers, strict=False):
+        cv2.circle(img, (int(u), int(v)), 2, (0, 230, 255) if inl else (255, 200, 0), -1)
+    if int(row["has_wire"]):
+        draw_line(img, float(row["theta_deg"]), float(row["lambda_px"]), (0, 255, 0))
+    if d.found:
+        draw_line(img, d.theta_deg, d.lambda_px, (255, 0, 255))
+    if int(row["has_wire"]) and d.found:
+        dt = detector.metrics.theta_error_deg(d.theta_deg, row["theta_deg"])
+        text = f"{outcome}: d_th {dt:.1f} d_la {abs(d.lambda_px - float(row['lambda_px'])):.0f}"
+    else:
+        text = outcome
+    text = f"#{row['index']} {row.get('set', '')} {text}"
+    for colour, width in (((0, 0, 0), 3), ((255, 255, 255), 1)):
+        cv2.putText(img, text, (4, img.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour,
+                    width, cv2.LINE_AA)
+    return img
+
+
+def gallery(det, ds, records: list[dict], path: str | Path,
+            count: int = GALLERY_FRAMES) -> Path:
+    """The worst frames of an evaluation in a grid PNG at ``path``: each with the true line
+    (green), the detected line (magenta), the positive patches (orange dots; cyan: the line's
+    inliers) and why it is wrong (miss, wrong line, false alarm) with its errors."""
+    worst = worst_frames(records, count)
+    by_index = {int(r["index"]): k for k, r in enumerate(ds.rows)}
+    tiles = []
+    for rec in worst:
+        k = by_index[int(rec["index"])]
+        image = ds.image(k)
+        tiles.append(_tile(image, ds.rows[k], det.detect(image), rec["outcome"]))
+    if not tiles:
+        raise UsageError("the evaluation has no frames to draw")
+    return contact_sheet(tiles, path, columns=4)
 
 
 def format_evaluation(res: dict) -> str:
