@@ -21,22 +21,38 @@ __all__ = ["pixel_rays", "sky_image", "apply_sensor"]
 
 def pixel_rays(K: np.ndarray, R_world_cam_cv: np.ndarray, width: int, height: int) -> np.ndarray:
     """Unit ray directions in the world for every pixel centre, (H, W, 3)."""
-    u, v = np.meshgrid(np.arange(width, dtype=float), np.arange(height, dtype=float))
-    x = (u - K[0, 2]) / K[0, 0]
-    y = (v - K[1, 2]) / K[1, 1]
-    d = np.stack([x, y, np.ones_like(x)], axis=-1) @ R_world_cam_cv.T
+    d = _pixel_directions(K.tobytes(), width, height) @ R_world_cam_cv.T
     return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
-def _cloud_field(rays: np.ndarray, seed: int) -> np.ndarray:
+@functools.lru_cache(maxsize=4)
+def _pixel_directions(K_bytes: bytes, width: int, height: int) -> np.ndarray:
+    """(x, y, 1) of every pixel centre in normalised camera coordinates, (H, W, 3)."""
+    K = np.frombuffer(K_bytes, dtype=float).reshape(3, 3)
+    u, v = np.meshgrid(np.arange(width, dtype=float), np.arange(height, dtype=float))
+    x = (u - K[0, 2]) / K[0, 0]
+    y = (v - K[1, 2]) / K[1, 1]
+    return _frozen(np.stack([x, y, np.ones_like(x)], axis=-1))
+
+
+@functools.lru_cache(maxsize=8)
+def _cloud_waves(seed: int) -> tuple[tuple[float, np.ndarray, float, float], ...]:
+    """The cloud field's waves of ``seed``: (frequency, direction, phase, weight) each."""
     rng = np.random.default_rng(seed)
-    acc = np.zeros(rays.shape[:2])
+    waves = []
     for octave in range(4):
         freq = 3.0 * 2.0**octave
         for _ in range(3):
             w = rng.normal(size=3)
             w /= np.linalg.norm(w)
-            acc += np.sin(freq * rays @ w + rng.uniform(0, 2 * np.pi)) / 2.0**octave
+            waves.append((freq, _frozen(w), rng.uniform(0, 2 * np.pi), 2.0**octave))
+    return tuple(waves)
+
+
+def _cloud_field(rays: np.ndarray, seed: int) -> np.ndarray:
+    acc = np.zeros(rays.shape[:2])
+    for freq, w, phase, weight in _cloud_waves(seed):
+        acc += np.sin(freq * rays @ w + phase) / weight
     return acc / 3.0
 
 
@@ -76,46 +92,81 @@ def apply_sensor(
 
     scene_rgb: MuJoCo's render (uint8); background: (H, W) bool, pixels no geom covers;
     sun_uv: the sun's pixel position (may lie outside the image) or None when behind the camera.
+
+    What depends only on the config and the image size (the sensor noise of ``noise_seed``,
+    exposure and vignetting, the output curve) is computed once and kept for the frames that
+    follow (an episode's frames share one config); the image is the same either way.
     """
-    rng = np.random.default_rng(cfg.noise_seed)
-    lin = _TO_LINEAR[scene_rgb]
-    if sky is not None:
-        lin[background] = np.power(np.clip(sky[background], 0, None), 2.2)
-    h, w = lin.shape[:2]
-    gain = np.float32(2.0**cfg.exposure_ev)
-    yy, xx = _grid(h, w)
-    if cfg.vignetting > 0:
-        r2 = ((xx - (w - 1) / 2) ** 2 + (yy - (h - 1) / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
-        lin *= (gain * (1 - cfg.vignetting * r2))[..., None]
+    if scene_rgb.dtype == np.uint8:
+        lin = cv2.LUT(np.ascontiguousarray(scene_rgb), _TO_LINEAR)  # _TO_LINEAR[rgb], faster
     else:
-        lin *= gain
+        lin = _TO_LINEAR[scene_rgb]
+    h, w = lin.shape[:2]
+    if sky is not None:
+        sky_lin = np.clip(sky, 0, None)
+        np.power(sky_lin, 2.2, out=sky_lin)
+        np.copyto(lin, sky_lin, where=background[..., None])
+    if cfg.vignetting > 0:
+        lin *= _exposure_map(h, w, float(cfg.exposure_ev), float(cfg.vignetting))[..., None]
+    else:
+        lin *= np.float32(2.0**cfg.exposure_ev)
     # Veiling glare: scattered sunlight in the lens when the sun is in or near the view.
     clear = 1 - 0.85 * cfg.cloud_cover
     if sun_angle_deg < 60 and clear > 0.2:
         veil = 0.25 * clear * cfg.sun_intensity * np.exp(-sun_angle_deg / 20.0)
         glare = np.full((h, w), veil, dtype=np.float32)
         if sun_uv is not None:
+            yy, xx = _grid(h, w)
             dist = np.hypot(xx - sun_uv[0], yy - sun_uv[1])
             glare += (0.8 * clear * np.exp(-dist / 40.0)).astype(np.float32)
         lin += glare[..., None] * np.array([1.0, 0.97, 0.9], dtype=np.float32)
     # Photon (shot) noise, variance shot_noise x signal, and read noise of read_noise / 255,
     # in linear units of full scale.
-    sigma = np.sqrt(np.clip(lin, 0, None) * cfg.shot_noise + (cfg.read_noise / 255.0) ** 2)
-    lin = lin + sigma * rng.standard_normal(lin.shape, dtype=np.float32)
+    noise = np.clip(lin, 0, None)
+    noise *= float(cfg.shot_noise)
+    noise += (float(cfg.read_noise) / 255.0) ** 2
+    np.sqrt(noise, out=noise)  # sigma
+    noise *= _standard_normal(int(cfg.noise_seed), lin.shape)
+    lin += noise
     if cfg.blur_sigma_px > 0.05:
         lin = cv2.GaussianBlur(lin, (0, 0), cfg.blur_sigma_px)
     # Output gamma through a lookup table on 4096 levels.
-    idx = (np.clip(lin, 0, 1) * 4095 + 0.5).astype(np.int32)
-    lut = (np.power(np.arange(4096) / 4095.0, cfg.gamma / 2.2) * 255 + 0.5).astype(np.uint8)
-    return lut[idx]
+    np.clip(lin, 0, 1, out=lin)
+    lin *= 4095
+    lin += 0.5
+    return np.take(_gamma_lut(float(cfg.gamma)), lin.astype(np.int32))
 
 
 _TO_LINEAR = np.power(np.arange(256, dtype=np.float32) / 255.0, 2.2).astype(np.float32)
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
 @functools.lru_cache(maxsize=4)
 def _grid(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
-    yy.flags.writeable = False
-    xx.flags.writeable = False
-    return yy, xx
+    return _frozen(yy), _frozen(xx)
+
+
+@functools.lru_cache(maxsize=4)
+def _exposure_map(h: int, w: int, exposure_ev: float, vignetting: float) -> np.ndarray:
+    """The exposure gain times the vignetting falloff, (H, W) float32."""
+    gain = np.float32(2.0**exposure_ev)
+    yy, xx = _grid(h, w)
+    r2 = ((xx - (w - 1) / 2) ** 2 + (yy - (h - 1) / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
+    return _frozen(gain * (1 - vignetting * r2))
+
+
+@functools.lru_cache(maxsize=2)
+def _standard_normal(seed: int, shape: tuple[int, ...]) -> np.ndarray:
+    """The sensor's noise field of ``seed``: the one draw of ``default_rng(seed)``."""
+    return _frozen(np.random.default_rng(seed).standard_normal(shape, dtype=np.float32))
+
+
+@functools.lru_cache(maxsize=8)
+def _gamma_lut(gamma: float) -> np.ndarray:
+    return _frozen((np.power(np.arange(4096) / 4095.0, gamma / 2.2) * 255 + 0.5)
+                   .astype(np.uint8))
