@@ -15,12 +15,15 @@ Geoms that cannot show in the image are left out of the scene before it is drawn
 view frustum or when the shadow it casts can fall inside that frustum.  Every pixel of the
 image is the same as with the full scene (a geom left out would have drawn no fragment and
 written no shadow-map texel that a visible fragment reads); only the cost of drawing it is
-saved.
+saved.  A large textured mesh (the wire's strands, 1 m of them, of which a frame sees a few
+tens of centimetres) is tested in slabs, and only the run of slabs that can show is drawn, from
+a display list of the same triangles in the same order (PyOpenGL, MuJoCo's own dependency).
 """
 
 from __future__ import annotations
 
 import os
+from collections import OrderedDict
 
 import mujoco
 import numpy as np
@@ -40,6 +43,10 @@ _G = mujoco.mjtGeom
 _PRIMITIVES = (_G.mjGEOM_PLANE, _G.mjGEOM_SPHERE, _G.mjGEOM_CAPSULE, _G.mjGEOM_ELLIPSOID,
                _G.mjGEOM_CYLINDER, _G.mjGEOM_BOX)
 _NONE = np.empty(0, np.int32)
+# A textured mesh of at least PIECE_MIN_FACES faces is drawn in PIECES slabs (_MeshPieces).
+PIECES = 16
+PIECE_MIN_FACES = 2000
+SLAB_LIST_FACES = 300_000  # the slab lists kept: about 30 MB of vertex data in the driver
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -120,10 +127,77 @@ def separated(corners: np.ndarray, centre: np.ndarray, R: np.ndarray, half: np.n
     return out
 
 
+class _MeshPieces:
+    """A large textured mesh as ``PIECES`` slabs across its longest axis, so that a frame draws
+    only the slabs it needs (:meth:`arrays`).
+
+    Each face belongs to the slab of its centroid; a slab's box (in the mesh's frame, which is
+    its geoms' frame) bounds its faces' vertices.  The faces of slabs i..j are drawn from the
+    vertices, normals and texture coordinates of MuJoCo's own list of the mesh
+    (``mjr_uploadMesh``): the same triangles in the same order, only those of the other slabs
+    left out.
+    """
+
+    def __init__(self, model: mujoco.MjModel, mesh_id: int) -> None:
+        m = model
+        self.mesh_id = mesh_id
+        fa, fn = m.mesh_faceadr[mesh_id], m.mesh_facenum[mesh_id]
+        faces = slice(fa, fa + fn)
+        vert = m.mesh_vert[m.mesh_vertadr[mesh_id] + m.mesh_face[faces]]  # (F, 3, 3)
+        self._vert = np.ascontiguousarray(vert, np.float32)
+        self._normal = np.ascontiguousarray(
+            m.mesh_normal[m.mesh_normaladr[mesh_id] + m.mesh_facenormal[faces]], np.float32)
+        self._texcoord = np.ascontiguousarray(
+            m.mesh_texcoord[m.mesh_texcoordadr[mesh_id] + m.mesh_facetexcoord[faces]],
+            np.float32)
+        lo, hi = vert.min(axis=(0, 1)), vert.max(axis=(0, 1))
+        axis = int(np.argmax(hi - lo))
+        along = (vert.mean(axis=1)[:, axis] - lo[axis]) / max(hi[axis] - lo[axis], 1e-12)
+        self._slab = np.clip((along * PIECES).astype(int), 0, PIECES - 1)
+        self.present = np.array([np.any(self._slab == k) for k in range(PIECES)])
+        self.centre = np.zeros((PIECES, 3))
+        self.half = np.zeros((PIECES, 3))
+        for k in np.flatnonzero(self.present):
+            pts = vert[self._slab == k].reshape(-1, 3)
+            self.centre[k] = (pts.max(axis=0) + pts.min(axis=0)) / 2
+            self.half[k] = (pts.max(axis=0) - pts.min(axis=0)) / 2
+        self.bounds = (lo, hi)
+
+    def arrays(self, first: int, last: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(vertices (N, 3), normals (N, 3), texture coordinates (N, 2)) float32 of the faces
+        of slabs ``first``..``last``, three rows a face, in the mesh's face order."""
+        f = (self._slab >= first) & (self._slab <= last)
+        return (self._vert[f].reshape(-1, 3), self._normal[f].reshape(-1, 3),
+                self._texcoord[f].reshape(-1, 2))
+
+
+def _compile_triangles(gl, vert: np.ndarray, normal: np.ndarray, tex: np.ndarray) -> int:
+    """A display list drawing the triangles given by rows of ``vert``, ``normal``, ``tex``
+    (GL_TRIANGLES from client-side arrays, read into the list when it is compiled)."""
+    lst = gl.glGenLists(1)
+    gl.glBindBuffer(gl.GL_ARRAY_BUFFER, 0)  # client-side arrays, as mjr_render leaves it
+    gl.glClientActiveTexture(gl.GL_TEXTURE0)
+    arrays = (gl.GL_VERTEX_ARRAY, gl.GL_NORMAL_ARRAY, gl.GL_TEXTURE_COORD_ARRAY)
+    for a in arrays:
+        gl.glEnableClientState(a)
+    try:
+        gl.glVertexPointer(3, gl.GL_FLOAT, 0, vert)
+        gl.glNormalPointer(gl.GL_FLOAT, 0, normal)
+        gl.glTexCoordPointer(2, gl.GL_FLOAT, 0, tex)
+        gl.glNewList(lst, gl.GL_COMPILE)
+        gl.glDrawArrays(gl.GL_TRIANGLES, 0, len(vert))
+        gl.glEndList()
+    finally:
+        for a in arrays:
+            gl.glDisableClientState(a)
+    return lst
+
+
 class _Culler:
-    """Finds the geoms of a model's scene that cannot change a pixel of one camera's image
-    (:meth:`hidden`).  Each primitive or mesh geom is bounded by a box in its own frame: from
-    its size (read at every call: a frame may resize geoms), or its mesh's box."""
+    """Finds the geoms of a model's scene that cannot change a pixel of one camera's image,
+    and the slabs of the large meshes that can (:meth:`hidden`).  Each primitive or mesh geom
+    is bounded by a box in its own frame: from its size (read at every call: a frame may resize
+    geoms), its mesh's box, or the boxes of its mesh's slabs."""
 
     def __init__(self, model: mujoco.MjModel, camera_id: int, aspect: float) -> None:
         m = self.model = model
@@ -133,6 +207,19 @@ class _Culler:
         self._mesh = t == _G.mjGEOM_MESH
         self._kind = {k: t == k for k in _PRIMITIVES}
         self._planar = np.isin(t, (_G.mjGEOM_PLANE, _G.mjGEOM_BOX))
+        #: geom id -> the slabs of its mesh, for the large textured meshes
+        self.pieces: dict[int, _MeshPieces] = {}
+        by_mesh: dict[int, _MeshPieces] = {}
+        for g in np.flatnonzero(self._mesh):
+            mesh = int(m.geom_dataid[g])
+            if m.mesh_facenum[mesh] < PIECE_MIN_FACES or m.mesh_texcoordadr[mesh] < 0:
+                continue
+            if mesh not in by_mesh:
+                by_mesh[mesh] = _MeshPieces(m, mesh)
+            lo, hi = by_mesh[mesh].bounds
+            # the slabs' boxes are in the mesh's frame: it must be the geom's (MuJoCo >= 3)
+            if np.allclose(m.geom_aabb[g], np.r_[(hi + lo) / 2, (hi - lo) / 2], atol=1e-6):
+                self.pieces[int(g)] = by_mesh[mesh]
 
     def _boxes(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(centre in the geom frame (G, 3), half-size (G, 3)) of geoms ``ids``."""
@@ -152,41 +239,68 @@ class _Culler:
         half[mesh] = m.geom_aabb[ids[mesh], 3:]
         return centre, half
 
-    def hidden(self, data: mujoco.MjData, opt: mujoco.MjvOption, shadows: bool) -> np.ndarray:
-        """Ids of the geoms ``opt`` shows that cannot change a pixel of the camera's image:
-        their box lies outside the camera's view frustum and, with ``shadows``, so does the
-        region their shadow can reach (the box swept along each shadow-casting directional
-        light), by more than the margins.  Nothing (an empty array) when the scene has what
-        the test does not model: a reflective plane or box, a shadow-casting spot light, an
-        orthographic camera or one given by intrinsics."""
+    def hidden(self, data: mujoco.MjData, opt: mujoco.MjvOption, shadows: bool
+               ) -> tuple[np.ndarray, dict[int, tuple[int, int]]]:
+        """``(ids, slabs)``: the ids of the geoms ``opt`` shows that cannot change a pixel of
+        the camera's image, and for each large mesh geom that can, the first and last of its
+        slabs that can (only when some cannot).
+
+        A box cannot change a pixel when it lies outside the camera's view frustum and, with
+        ``shadows``, so does the region its shadow can reach (the box swept along each
+        shadow-casting directional light), by more than the margins.  Nothing is left out
+        when the scene has what the test does not model: a reflective plane or box, a
+        shadow-casting spot light, an orthographic camera or one given by intrinsics."""
         m, d, cam = self.model, data, self.camera_id
         if (m.cam_projection[cam] != mujoco.mjtProjection.mjPROJ_PERSPECTIVE
                 or np.any(m.cam_sensorsize[cam] > 0)):
-            return _NONE
+            return _NONE, {}
         shown = np.asarray(opt.geomgroup)[np.clip(m.geom_group, 0, mujoco.mjNGROUP - 1)] != 0
         matid = m.geom_matid
         reflective = (matid >= 0) & (m.mat_reflectance[np.maximum(matid, 0)] > 0)
         if np.any(shown & self._planar & reflective):
-            return _NONE
+            return _NONE, {}
         sweeps = []
         if shadows:
             for i in np.flatnonzero(m.light_castshadow & m.light_active):
                 if m.light_type[i] != mujoco.mjtLightType.mjLIGHT_DIRECTIONAL:
-                    return _NONE
+                    return _NONE, {}
                 sweeps.append(d.light_xdir[i] / np.linalg.norm(d.light_xdir[i]))
         ids = np.flatnonzero(shown & self._boxed).astype(np.int32)
         if not ids.size:
-            return _NONE
+            return _NONE, {}
         centre_local, half = self._boxes(ids)
-        R = d.geom_xmat[ids].reshape(-1, 3, 3)
-        centre = d.geom_xpos[ids] + np.einsum("gij,gj->gi", R, centre_local)
+        owner = np.arange(len(ids))  # box -> index in ids
+        pieced = [k for k, g in enumerate(ids) if int(g) in self.pieces]
+        slab_of = np.full(len(ids), -1)
+        if pieced:  # a pieced geom's box is replaced by its slabs' boxes
+            extra = [(k, sl) for k in pieced
+                     for sl in np.flatnonzero(self.pieces[int(ids[k])].present)]
+            ks, sls = (np.array(x) for x in zip(*extra, strict=True))
+            whole = np.ones(len(ids), bool)
+            whole[pieced] = False
+            centre_local = np.concatenate([centre_local[whole], np.array(
+                [self.pieces[int(ids[k])].centre[sl] for k, sl in extra])])
+            half = np.concatenate([half[whole], np.array(
+                [self.pieces[int(ids[k])].half[sl] for k, sl in extra])])
+            owner = np.concatenate([owner[whole], ks])
+            slab_of = np.concatenate([slab_of[whole], sls])
+        R = d.geom_xmat[ids[owner]].reshape(-1, 3, 3)
+        centre = d.geom_xpos[ids[owner]] + np.einsum("gij,gj->gi", R, centre_local)
         extent = m.stat.extent
         corners = _frustum_corners(d.cam_xpos[cam], d.cam_xmat[cam].reshape(3, 3),
                                    float(m.cam_fovy[cam]), m.vis.map.znear * extent,
                                    m.vis.map.zfar * extent, self.aspect)
-        hide = separated(corners, centre, R, half, tuple(sweeps), CULL_MARGIN_M,
-                         SHADOW_MARGIN_M)
-        return ids[hide]
+        hide_box = separated(corners, centre, R, half, tuple(sweeps), CULL_MARGIN_M,
+                             SHADOW_MARGIN_M)
+        hide = np.ones(len(ids), bool)
+        np.logical_and.at(hide, owner, hide_box)
+        slabs = {}
+        for k in pieced:
+            kept = slab_of[(owner == k) & ~hide_box]
+            present = np.flatnonzero(self.pieces[int(ids[k])].present)
+            if kept.size and (kept.min(), kept.max()) != (present[0], present[-1]):
+                slabs[int(ids[k])] = (int(kept.min()), int(kept.max()))
+        return ids[hide], slabs
 
 
 class RenderError(RuntimeError):
@@ -232,6 +346,8 @@ class FrameRenderer:
         self._culler = _Culler(model, camera_id, width / height)
         self._hide_group = int(np.flatnonzero(np.asarray(self._opt.geomgroup) == 0)[0])
         self._camera_checked = False
+        self._gl_module = None
+        self._slab_lists: OrderedDict[tuple[int, int, int], tuple[int, int]] = OrderedDict()
 
     def _current(self) -> None:
         """Make this renderer's GL context current, opening it (and uploading the model's
@@ -272,7 +388,7 @@ class FrameRenderer:
         (with ``shadows``: of the colour pass, whose shadows reach farther than the geoms)."""
         self._current()
         m = self.model
-        hidden = self.hidden_geoms(data, shadows) if self.cull else _NONE
+        hidden, slabs = self._culled(data, shadows) if self.cull else (_NONE, {})
         saved = m.geom_group[hidden].copy()
         m.geom_group[hidden] = self._hide_group  # for this update only
         try:
@@ -285,12 +401,64 @@ class FrameRenderer:
             if not self._frustum_as_drawn(data):
                 self.cull = False  # the culling's frustum is not the one drawn: keep all
                 self._update_scene(data, shadows)
+                return
+        if slabs:
+            self._draw_slabs(slabs)
+
+    def _culled(self, data: mujoco.MjData, shadows: bool
+                ) -> tuple[np.ndarray, dict[int, tuple[int, int]]]:
+        on = shadows and bool(self._scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW])
+        return self._culler.hidden(data, self._opt, on)
 
     def hidden_geoms(self, data: mujoco.MjData, shadows: bool = True) -> np.ndarray:
         """Ids of the geoms this renderer shows that cannot change a pixel of its image in
         state ``data`` (with ``shadows``: of the colour pass, whose shadows reach farther)."""
-        on = shadows and bool(self._scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW])
-        return self._culler.hidden(data, self._opt, on)
+        return self._culled(data, shadows)[0]
+
+    def _draw_slabs(self, slabs: dict[int, tuple[int, int]]) -> None:
+        """Point the scene's large mesh geoms at the display lists of the slabs they need."""
+        gl = self._gl_api()
+        if gl is None:
+            return
+        base = self._con.baseMesh
+        geoms = self._scn.geoms
+        for k in range(self._scn.ngeom):
+            geom = geoms[k]
+            if geom.objtype != mujoco.mjtObj.mjOBJ_GEOM or geom.objid not in slabs:
+                continue
+            pieces = self._culler.pieces[geom.objid]
+            if geom.type != _G.mjGEOM_MESH or geom.dataid != 2 * pieces.mesh_id:
+                continue  # not the mesh's own list (e.g. its convex hull is shown)
+            window = self._slab_list(gl, pieces, *slabs[geom.objid])
+            if window > base:  # mjr_render calls list baseMesh + dataid
+                geom.dataid = window - base
+
+    def _slab_list(self, gl, pieces: _MeshPieces, first: int, last: int) -> int:
+        """The display list of slabs ``first``..``last`` (widened to whole pairs of slabs, so
+        that successive frames share lists) of a mesh, compiled on first use; the least
+        recently used lists are freed beyond ``SLAB_LIST_FACES`` faces."""
+        first, last = first - first % 2, last + 1 - last % 2
+        key = (pieces.mesh_id, first, last)
+        cache = self._slab_lists
+        if key in cache:
+            cache.move_to_end(key)
+            return cache[key][0]
+        vert, normal, tex = pieces.arrays(first, last)
+        cache[key] = (_compile_triangles(gl, vert, normal, tex), len(vert) // 3)
+        while len(cache) > 1 and sum(n for _, n in cache.values()) > SLAB_LIST_FACES:
+            lst, _ = cache.pop(next(iter(cache)))
+            gl.glDeleteLists(lst, 1)
+        return cache[key][0]
+
+    def _gl_api(self):
+        """PyOpenGL's GL module (MuJoCo's dependency), or None: the meshes are drawn whole."""
+        if self._gl_module is None:
+            try:
+                from OpenGL import GL  # after the context is made: PyOpenGL picks its platform
+            except ImportError:
+                GL = False
+            self._gl_module = GL
+        return self._gl_module or None
 
     def _frustum_as_drawn(self, data: mujoco.MjData) -> bool:
         """Does the scene's camera have the frustum :meth:`hidden_geoms` assumes?"""
@@ -337,6 +505,7 @@ class FrameRenderer:
             self._con.free()
             self._gl.free()
         self._gl = None
+        self._slab_lists.clear()  # they lived in that context
 
     def __del__(self) -> None:
         try:

@@ -1,5 +1,6 @@
 """The renderer's culling leaves every pixel as it was: the separating-axis test against
-sampled points, and renders with and without culling compared byte for byte."""
+sampled points, and renders with and without culling (geoms left out, the wire's mesh drawn
+in slabs) compared byte for byte."""
 
 import gymnasium as gym
 import mujoco
@@ -114,5 +115,7 @@ def test_culling_leaves_env_frames_unchanged():
             (rgb, seg), (rgb_c, seg_c), hidden = _render_both(fm.renderer, fm.scene.data)
             assert np.array_equal(rgb, rgb_c) and np.array_equal(seg, seg_c)
             assert ground in hidden
+        # the wire's strands were drawn from the slabs in view only
+        assert fm.renderer._slab_lists and fm.renderer._culler.pieces
     finally:
         env.close()
