@@ -18,6 +18,8 @@ written no shadow-map texel that a visible fragment reads); only the cost of dra
 saved.  A large textured mesh (the wire's strands, 1 m of them, of which a frame sees a few
 tens of centimetres) is tested in slabs, and only the run of slabs that can show is drawn, from
 a display list of the same triangles in the same order (PyOpenGL, MuJoCo's own dependency).
+A headlight with no ambient, diffuse or specular colour (the scene's) is left out too: it adds
+exactly zero to every colour.
 """
 
 from __future__ import annotations
@@ -340,8 +342,8 @@ class FrameRenderer:
         self._opt.sitegroup[:] = 0  # sites are markers for the physics, not for the camera
         self._opt.geomgroup[:] = 0
         self._opt.geomgroup[:3] = 1
-        #: leave out geoms that cannot change a pixel (:meth:`hidden_geoms`); the images are
-        #: the same either way
+        #: leave out what cannot change a pixel (the geoms of :meth:`hidden_geoms`, the slabs
+        #: of large meshes out of view, a black headlight); the images are the same either way
         self.cull = cull
         self._culler = _Culler(model, camera_id, width / height)
         self._hide_group = int(np.flatnonzero(np.asarray(self._opt.geomgroup) == 0)[0])
@@ -391,11 +393,17 @@ class FrameRenderer:
         hidden, slabs = self._culled(data, shadows) if self.cull else (_NONE, {})
         saved = m.geom_group[hidden].copy()
         m.geom_group[hidden] = self._hide_group  # for this update only
+        headlight = m.vis.headlight
+        active = headlight.active
+        if self.cull and not (np.any(headlight.ambient) or np.any(headlight.diffuse)
+                              or np.any(headlight.specular)):
+            headlight.active = 0  # a black headlight adds exactly nothing to any colour
         try:
             mujoco.mjv_updateScene(m, data, self._opt, self._pert, self._cam,
                                    mujoco.mjtCatBit.mjCAT_ALL, self._scn)
         finally:
             m.geom_group[hidden] = saved
+            headlight.active = active
         if self.cull and not self._camera_checked:
             self._camera_checked = True
             if not self._frustum_as_drawn(data):
@@ -488,15 +496,17 @@ class FrameRenderer:
         finally:
             flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = 0
             flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 0
-        ids = np.flipud(self._ids).astype(np.int32)
-        segid = ids[..., 0] | (ids[..., 1] << 8) | (ids[..., 2] << 16)
         n = self._scn.ngeom
-        lut = np.full(n + 1, -1, dtype=np.int32)
+        lut = np.full(n + 1, -1, dtype=np.int32)  # segment id + 1 (0: nothing) -> geom id
         geoms = self._scn.geoms
         for k in range(n):
             g = geoms[k]
             if g.segid >= 0 and g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
                 lut[g.segid + 1] = g.objid
+        if n < 256 and not self._ids[..., 1:].any():  # the ids fit the red channel
+            return lut[np.minimum(np.arange(256), n)][np.flipud(self._ids[..., 0])]
+        ids = np.flipud(self._ids).astype(np.int32)
+        segid = ids[..., 0] | (ids[..., 1] << 8) | (ids[..., 2] << 16)
         return lut[np.clip(segid, 0, n)]
 
     def close(self) -> None:
