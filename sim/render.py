@@ -27,6 +27,7 @@ from __future__ import annotations
 import os
 from collections import OrderedDict
 
+import cv2
 import mujoco
 import numpy as np
 
@@ -503,8 +504,10 @@ class FrameRenderer:
             g = geoms[k]
             if g.segid >= 0 and g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
                 lut[g.segid + 1] = g.objid
-        if n < 256 and not self._ids[..., 1:].any():  # the ids fit the red channel
-            return lut[np.minimum(np.arange(256), n)][np.flipud(self._ids[..., 0])]
+        red, green, blue = cv2.split(self._ids)
+        if n < 256 and not (cv2.countNonZero(green) or cv2.countNonZero(blue)):
+            # the ids fit the red channel: one table lookup
+            return cv2.LUT(cv2.flip(red, 0), lut[np.minimum(np.arange(256), n)])
         ids = np.flipud(self._ids).astype(np.int32)
         segid = ids[..., 0] | (ids[..., 1] << 8) | (ids[..., 2] << 16)
         return lut[np.clip(segid, 0, n)]

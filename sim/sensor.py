@@ -51,8 +51,11 @@ def _cloud_waves(seed: int) -> tuple[tuple[float, np.ndarray, float, float], ...
 
 def _cloud_field(rays: np.ndarray, seed: int) -> np.ndarray:
     acc = np.zeros(rays.shape[:2])
+    scaled = {}  # freq * rays, once per octave
     for freq, w, phase, weight in _cloud_waves(seed):
-        acc += np.sin(freq * rays @ w + phase) / weight
+        if freq not in scaled:
+            scaled[freq] = freq * rays
+        acc += np.sin(scaled[freq] @ w + phase) / weight
     return acc / 3.0
 
 
@@ -105,7 +108,11 @@ def apply_sensor(
     if sky is not None:
         sky_lin = np.clip(sky, 0, None)
         np.power(sky_lin, 2.2, out=sky_lin)
-        np.copyto(lin, sky_lin, where=background[..., None])
+        if sky_lin.dtype == lin.dtype:
+            mask = np.ascontiguousarray(background, dtype=bool).view(np.uint8)
+            lin = cv2.copyTo(sky_lin, mask, lin)  # in place, where the mask is set
+        else:
+            np.copyto(lin, sky_lin, where=background[..., None])
     if cfg.vignetting > 0:
         lin *= _exposure_map(h, w, float(cfg.exposure_ev), float(cfg.vignetting))[..., None]
     else:
