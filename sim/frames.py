@@ -8,7 +8,9 @@ docs/CONVENTIONS.md §1 and §3 from the camera's pose and intrinsics and the wi
 
 from __future__ import annotations
 
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import cv2
@@ -19,7 +21,7 @@ from .config import FrameConfig, GenerationOptions, light_bucket, sample_frame
 from .labels import mujoco_to_cv, oracle_label, wire_line_label
 from .render import FrameRenderer
 from .scene import WIRE_HEIGHT_M, SceneOptions, WireScene, color_temperature_rgb
-from .sensor import apply_sensor, pixel_rays, sky_image
+from .sensor import finish_sensor, glare_image, pixel_rays, sky_image, sky_linear
 
 __all__ = ["Frame", "FrameMaker", "camera_pose_for"]
 
@@ -127,8 +129,15 @@ class FrameMaker:
     """Scene + renderer of one process: ``make(cfg)`` gives a :class:`Frame`."""
 
     def __init__(self, opts: GenerationOptions | None = None,
-                 scene_options: SceneOptions | None = None) -> None:
+                 scene_options: SceneOptions | None = None, overlap: bool = False) -> None:
         self.opts = opts or GenerationOptions()
+        #: compute the sky and glare of a frame on a worker thread while the scene renders
+        #: (the renderer and numpy release the GIL); the frames are the same either way
+        self.overlap = overlap
+        self._pool: ThreadPoolExecutor | None = None
+        self._pool_pid = None
+        #: seconds of the stages of the last :meth:`render_camera`
+        self.last_timings: dict[str, float] = {}
         so = scene_options or SceneOptions(width=self.opts.width, height=self.opts.height)
         self.scene = WireScene(so)
         m = self.scene.model
@@ -172,9 +181,44 @@ class FrameMaker:
         T = self.camera_pose_cv()
         if not image:
             seg = self.renderer.render_segmentation(self.scene.data)
+            self.last_timings = {**self.renderer.last_timings, "sky_s": 0.0, "sensor_s": 0.0}
             return np.zeros((*seg.shape, 3), np.uint8), seg, T
-        rgb, seg = self.renderer.render(self.scene.data)
-        return self._camera_image(cfg, rgb, seg, T)[0], seg, T
+        rgb, seg, sky = self._render(cfg, T)
+        t0 = time.perf_counter()
+        out = self._camera_image(cfg, rgb, seg, T, sky)[0]
+        self.last_timings["sensor_s"] = time.perf_counter() - t0
+        return out, seg, T
+
+    def _render(self, cfg: FrameConfig, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
+        """Colour and geom ids of the current state, and :meth:`_sky_and_glare` of pose
+        ``T``, computed meanwhile (``overlap``).  ``last_timings``: the renderer's, the sky's
+        own seconds and, overlapped, the seconds waited for it after the render."""
+        if not self.overlap:
+            rgb, seg = self.renderer.render(self.scene.data)
+            t0 = time.perf_counter()
+            prepared = self._sky_and_glare(cfg, T)
+            sky_s = time.perf_counter() - t0
+            self.last_timings = {**self.renderer.last_timings, "sky_s": sky_s,
+                                 "sky_wait_s": sky_s}
+            return rgb, seg, prepared
+        if self._pool is None or self._pool_pid != os.getpid():  # a fork has no threads
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="wiregrasp-sky")
+            self._pool_pid = os.getpid()
+        sky = self._pool.submit(self._timed, self._sky_and_glare, cfg, T)
+        try:
+            rgb, seg = self.renderer.render(self.scene.data)
+        finally:
+            t0 = time.perf_counter()
+            prepared, sky_s = sky.result()
+        self.last_timings = {**self.renderer.last_timings, "sky_s": sky_s,
+                             "sky_wait_s": time.perf_counter() - t0}
+        return rgb, seg, prepared
+
+    @staticmethod
+    def _timed(fn, *args):
+        t0 = time.perf_counter()
+        out = fn(*args)
+        return out, time.perf_counter() - t0
 
     def _pose_scene(self, cfg: FrameConfig) -> None:
         """Apply ``cfg`` to the model and put the camera where it asks."""
@@ -194,9 +238,9 @@ class FrameMaker:
         T[:3, 3] = pos
         return T
 
-    def _camera_image(self, cfg: FrameConfig, rgb: np.ndarray, seg: np.ndarray,
-                      T: np.ndarray) -> tuple[np.ndarray, float]:
-        """Sky, glare and sensor model on the render; returns (image, sun angle to the view)."""
+    def _sky_and_glare(self, cfg: FrameConfig, T: np.ndarray) -> tuple:
+        """What the sensor model needs of the camera's pose ``T`` alone: (the sky in linear
+        light, the glare or None, the sun's angle to the view in degrees)."""
         intr = self.scene.intrinsics
         to_sun = self.scene.sun_direction
         sun_angle = float(np.degrees(np.arccos(np.clip(T[:3, 2] @ to_sun, -1, 1))))
@@ -205,24 +249,33 @@ class FrameMaker:
         if sun_c[2] > 1e-3:
             sun_uv = (intr.cu + intr.f * sun_c[0] / sun_c[2],
                       intr.cv + intr.f * sun_c[1] / sun_c[2])
+        # The sky is smooth: evaluate it on a 4x coarser grid and upsample.
+        K4 = intr.K.copy()
+        K4[:2] /= 4
+        K4[:2, 2] = (K4[:2, 2] * 4 + 0.5) / 4 - 0.5
+        rays = pixel_rays(K4, T[:3, :3], intr.width // 4, intr.height // 4)
+        sky = sky_image(rays, cfg, to_sun, color_temperature_rgb(cfg.color_temp_k))
+        sky = cv2.resize(sky.astype(np.float32), (intr.width, intr.height),
+                         interpolation=cv2.INTER_LINEAR)
+        glare = glare_image(cfg, intr.height, intr.width, sun_uv, sun_angle)
+        return sky_linear(sky), glare, sun_angle
+
+    def _camera_image(self, cfg: FrameConfig, rgb: np.ndarray, seg: np.ndarray,
+                      T: np.ndarray, prepared: tuple | None = None) -> tuple[np.ndarray, float]:
+        """Sky, glare and sensor model on the render; returns (image, sun angle to the view).
+        ``prepared``: :meth:`_sky_and_glare` of ``T``, if already computed."""
+        sky_lin, glare, sun_angle = prepared or self._sky_and_glare(cfg, T)
         background = seg < 0
-        sky = None
-        if background.any():
-            # The sky is smooth: evaluate it on a 4x coarser grid and upsample.
-            K4 = intr.K.copy()
-            K4[:2] /= 4
-            K4[:2, 2] = (K4[:2, 2] * 4 + 0.5) / 4 - 0.5
-            rays = pixel_rays(K4, T[:3, :3], intr.width // 4, intr.height // 4)
-            sky = sky_image(rays, cfg, to_sun, color_temperature_rgb(cfg.color_temp_k))
-            sky = cv2.resize(sky.astype(np.float32), (intr.width, intr.height),
-                             interpolation=cv2.INTER_LINEAR)
-        return apply_sensor(rgb, background, sky, cfg, sun_uv, sun_angle), sun_angle
+        if not background.any():
+            sky_lin = None  # no pixel shows the sky
+        return finish_sensor(rgb, background, sky_lin, glare, cfg), sun_angle
 
     def make_image(self, cfg: FrameConfig) -> np.ndarray:
         """Only the camera's image of ``cfg`` (no labels, no mask): the bare render loop."""
         self._pose_scene(cfg)
-        rgb, seg = self.renderer.render(self.scene.data)
-        return self._camera_image(cfg, rgb, seg, self.camera_pose_cv())[0]
+        T = self.camera_pose_cv()
+        rgb, seg, sky = self._render(cfg, T)
+        return self._camera_image(cfg, rgb, seg, T, sky)[0]
 
     def make(self, cfg: FrameConfig) -> Frame:
         """The camera image of ``cfg`` with its mask and labels."""
@@ -230,10 +283,10 @@ class FrameMaker:
         t0 = time.perf_counter()
         self._pose_scene(cfg)
         t1 = time.perf_counter()
-        rgb, seg = self.renderer.render(sc.data)
-        t2 = time.perf_counter()
         T = self.camera_pose_cv()
-        image, sun_angle = self._camera_image(cfg, rgb, seg, T)
+        rgb, seg, sky = self._render(cfg, T)  # the sky meanwhile: its time counts as render's
+        t2 = time.perf_counter()
+        image, sun_angle = self._camera_image(cfg, rgb, seg, T, sky)
         t3 = time.perf_counter()
         point, direction = sc.wire_axis_world()
         lab = wire_line_label(T, point, direction, sc.wire_radius_m, sc.intrinsics)
@@ -264,4 +317,7 @@ class FrameMaker:
         )
 
     def close(self) -> None:
+        if self._pool is not None and self._pool_pid == os.getpid():
+            self._pool.shutdown()
+        self._pool = None
         self.renderer.close()

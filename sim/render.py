@@ -25,6 +25,7 @@ exactly zero to every colour.
 from __future__ import annotations
 
 import os
+import time
 from collections import OrderedDict
 
 import cv2
@@ -104,11 +105,11 @@ def separated(corners: np.ndarray, centre: np.ndarray, R: np.ndarray, half: np.n
     for s in sweeps:
         parts += [np.broadcast_to(_cross(edges, s), (g, 6, 3)), _cross(box, s)]
     axes = np.concatenate(parts, axis=1)  # (G, K, 3); not unit: margins are scaled below
-    proj = np.einsum("gkj,cj->cgk", axes, corners)  # (8, G, K)
+    proj = (corners @ axes.reshape(-1, 3).T).reshape(8, *axes.shape[:2])  # (8, G, K)
     f_lo, f_hi = proj.min(axis=0), proj.max(axis=0)
-    c = np.einsum("gkj,gj->gk", axes, centre)
-    r = np.einsum("gki,gi->gk", np.abs(axes @ R), half)
-    length = np.sqrt(np.einsum("gkj,gkj->gk", axes, axes))
+    c = (axes @ centre[:, :, None])[..., 0]
+    r = (np.abs(axes @ R) @ half[:, :, None])[..., 0]
+    length = np.sqrt((axes * axes).sum(axis=-1))
     usable = length > 1e-9  # a cross product of parallel directions separates nothing
 
     def apart(lo, hi, margin, k):
@@ -210,6 +211,8 @@ class _Culler:
         self._mesh = t == _G.mjGEOM_MESH
         self._kind = {k: t == k for k in _PRIMITIVES}
         self._planar = np.isin(t, (_G.mjGEOM_PLANE, _G.mjGEOM_BOX))
+        self._layout_key: tuple | None = None
+        self._layout_value: tuple | None = None
         #: geom id -> the slabs of its mesh, for the large textured meshes
         self.pieces: dict[int, _MeshPieces] = {}
         by_mesh: dict[int, _MeshPieces] = {}
@@ -257,53 +260,71 @@ class _Culler:
         if (m.cam_projection[cam] != mujoco.mjtProjection.mjPROJ_PERSPECTIVE
                 or np.any(m.cam_sensorsize[cam] > 0)):
             return _NONE, {}
-        shown = np.asarray(opt.geomgroup)[np.clip(m.geom_group, 0, mujoco.mjNGROUP - 1)] != 0
-        matid = m.geom_matid
-        reflective = (matid >= 0) & (m.mat_reflectance[np.maximum(matid, 0)] > 0)
-        if np.any(shown & self._planar & reflective):
-            return _NONE, {}
         sweeps = []
         if shadows:
             for i in np.flatnonzero(m.light_castshadow & m.light_active):
                 if m.light_type[i] != mujoco.mjtLightType.mjLIGHT_DIRECTIONAL:
                     return _NONE, {}
                 sweeps.append(d.light_xdir[i] / np.linalg.norm(d.light_xdir[i]))
-        ids = np.flatnonzero(shown & self._boxed).astype(np.int32)
-        if not ids.size:
+        layout = self._layout(opt)
+        if layout is None:
             return _NONE, {}
-        centre_local, half = self._boxes(ids)
-        owner = np.arange(len(ids))  # box -> index in ids
-        pieced = [k for k, g in enumerate(ids) if int(g) in self.pieces]
-        slab_of = np.full(len(ids), -1)
-        if pieced:  # a pieced geom's box is replaced by its slabs' boxes
-            extra = [(k, sl) for k in pieced
-                     for sl in np.flatnonzero(self.pieces[int(ids[k])].present)]
-            ks, sls = (np.array(x) for x in zip(*extra, strict=True))
-            whole = np.ones(len(ids), bool)
-            whole[pieced] = False
-            centre_local = np.concatenate([centre_local[whole], np.array(
-                [self.pieces[int(ids[k])].centre[sl] for k, sl in extra])])
-            half = np.concatenate([half[whole], np.array(
-                [self.pieces[int(ids[k])].half[sl] for k, sl in extra])])
-            owner = np.concatenate([owner[whole], ks])
-            slab_of = np.concatenate([slab_of[whole], sls])
+        ids, owner, slab_of, centre_local, half, n_whole = layout
         R = d.geom_xmat[ids[owner]].reshape(-1, 3, 3)
-        centre = d.geom_xpos[ids[owner]] + np.einsum("gij,gj->gi", R, centre_local)
+        centre = d.geom_xpos[ids[owner]] + (R @ centre_local[:, :, None])[..., 0]
         extent = m.stat.extent
         corners = _frustum_corners(d.cam_xpos[cam], d.cam_xmat[cam].reshape(3, 3),
                                    float(m.cam_fovy[cam]), m.vis.map.znear * extent,
                                    m.vis.map.zfar * extent, self.aspect)
         hide_box = separated(corners, centre, R, half, tuple(sweeps), CULL_MARGIN_M,
                              SHADOW_MARGIN_M)
-        hide = np.ones(len(ids), bool)
-        np.logical_and.at(hide, owner, hide_box)
+        hide = np.zeros(len(ids), bool)
+        hide[owner[:n_whole]] = hide_box[:n_whole]
         slabs = {}
-        for k in pieced:
-            kept = slab_of[(owner == k) & ~hide_box]
+        for k in np.unique(owner[n_whole:]):
+            mine = owner == k
+            kept = slab_of[mine & ~hide_box]
             present = np.flatnonzero(self.pieces[int(ids[k])].present)
+            hide[k] = not kept.size
             if kept.size and (kept.min(), kept.max()) != (present[0], present[-1]):
                 slabs[int(ids[k])] = (int(kept.min()), int(kept.max()))
         return ids[hide], slabs
+
+    def _layout(self, opt: mujoco.MjvOption) -> tuple | None:
+        """The boxes to test, for the geoms ``opt`` shows in the model as it is now: (geom
+        ids, box -> index in ids, box -> slab or -1, box centres and half-sizes in the geom
+        frame, how many boxes are whole geoms (the slabs follow)); None when a reflective
+        plane or box is shown.  Kept until the geoms' groups, sizes or materials change."""
+        m = self.model
+        key = (bytes(np.asarray(opt.geomgroup)), m.geom_group.tobytes(), m.geom_size.tobytes(),
+               m.mat_reflectance.tobytes())
+        if self._layout_key == key:
+            return self._layout_value
+        shown = np.asarray(opt.geomgroup)[np.clip(m.geom_group, 0, mujoco.mjNGROUP - 1)] != 0
+        matid = m.geom_matid
+        reflective = (matid >= 0) & (m.mat_reflectance[np.maximum(matid, 0)] > 0)
+        ids = np.flatnonzero(shown & self._boxed).astype(np.int32)
+        if np.any(shown & self._planar & reflective) or not ids.size:
+            value = None
+        else:
+            centre_local, half = self._boxes(ids)
+            pieced = np.array([int(g) in self.pieces for g in ids])
+            whole = np.flatnonzero(~pieced)
+            extra = [(k, sl) for k in np.flatnonzero(pieced)
+                     for sl in np.flatnonzero(self.pieces[int(ids[k])].present)]
+            owner = np.r_[whole, [k for k, _ in extra]].astype(int)
+            slab_of = np.r_[np.full(len(whole), -1), [sl for _, sl in extra]].astype(int)
+            pieces = [self.pieces[int(ids[k])] for k, _ in extra]
+            centre_local = np.concatenate(
+                [centre_local[whole], np.array([pc.centre[sl] for pc, (_, sl)
+                                                in zip(pieces, extra, strict=True)])
+                 .reshape(-1, 3)])
+            half = np.concatenate(
+                [half[whole], np.array([pc.half[sl] for pc, (_, sl)
+                                        in zip(pieces, extra, strict=True)]).reshape(-1, 3)])
+            value = (ids, owner, slab_of, centre_local, half, len(whole))
+        self._layout_key, self._layout_value = key, value
+        return value
 
 
 class RenderError(RuntimeError):
@@ -350,6 +371,7 @@ class FrameRenderer:
         self._hide_group = int(np.flatnonzero(np.asarray(self._opt.geomgroup) == 0)[0])
         self._camera_checked = False
         self._gl_module = None
+        self.last_timings: dict[str, float] = {}
         self._slab_lists: OrderedDict[tuple[int, int, int], tuple[int, int]] = OrderedDict()
 
     def _current(self) -> None:
@@ -372,19 +394,26 @@ class FrameRenderer:
         mujoco.mjr_uploadTexture(self.model, self._con, tex_id)
 
     def render(self, data: mujoco.MjData, segmentation: bool = True):
-        """``(rgb (H, W, 3) uint8, geom_ids (H, W) int32 or None)``; geom id -1 is background."""
+        """``(rgb (H, W, 3) uint8, geom_ids (H, W) int32 or None)``; geom id -1 is background.
+        ``last_timings``: the seconds of the colour pass (with the scene's update) and of
+        the id pass."""
+        t0 = time.perf_counter()
         self._update_scene(data, shadows=True)
         mujoco.mjr_render(self._rect, self._scn, self._con)
         mujoco.mjr_readPixels(self._rgb, None, self._rect, self._con)
-        rgb = np.flipud(self._rgb).copy()
-        if not segmentation:
-            return rgb, None
-        return rgb, self._segmentation()
+        rgb = cv2.flip(self._rgb, 0)
+        t1 = time.perf_counter()
+        ids = self._segmentation() if segmentation else None
+        self.last_timings = {"colour_s": t1 - t0, "ids_s": time.perf_counter() - t1}
+        return rgb, ids
 
     def render_segmentation(self, data: mujoco.MjData) -> np.ndarray:
         """Only the geom id image (H, W) int32 (-1 background), without the RGB pass."""
+        t0 = time.perf_counter()
         self._update_scene(data, shadows=False)  # the id pass draws no shadows
-        return self._segmentation()
+        ids = self._segmentation()
+        self.last_timings = {"colour_s": 0.0, "ids_s": time.perf_counter() - t0}
+        return ids
 
     def _update_scene(self, data: mujoco.MjData, shadows: bool) -> None:
         """The scene of ``data``, without the geoms that cannot change a pixel of this pass

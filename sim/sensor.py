@@ -16,7 +16,7 @@ import numpy as np
 
 from .config import FrameConfig
 
-__all__ = ["pixel_rays", "sky_image", "apply_sensor"]
+__all__ = ["pixel_rays", "sky_image", "apply_sensor", "sky_linear", "glare_image", "finish_sensor"]
 
 
 def pixel_rays(K: np.ndarray, R_world_cam_cv: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -96,18 +96,50 @@ def apply_sensor(
     scene_rgb: MuJoCo's render (uint8); background: (H, W) bool, pixels no geom covers;
     sun_uv: the sun's pixel position (may lie outside the image) or None when behind the camera.
 
-    What depends only on the config and the image size (the sensor noise of ``noise_seed``,
-    exposure and vignetting, the output curve) is computed once and kept for the frames that
-    follow (an episode's frames share one config); the image is the same either way.
+    The same as :func:`finish_sensor` on :func:`sky_linear` and :func:`glare_image`, which
+    need only the camera's pose and can be computed while the scene renders.  What depends
+    only on the config and the image size (the sensor noise of ``noise_seed``, exposure and
+    vignetting, the output curve) is computed once and kept for the frames that follow (an
+    episode's frames share one config); the image is the same either way.
     """
+    h, w = scene_rgb.shape[:2]
+    return finish_sensor(scene_rgb, background, None if sky is None else sky_linear(sky),
+                         glare_image(cfg, h, w, sun_uv, sun_angle_deg), cfg)
+
+
+def sky_linear(sky: np.ndarray) -> np.ndarray:
+    """The sky in linear light (``sky_image`` upsampled, clipped at 0, to the power 2.2)."""
+    sky_lin = np.clip(sky, 0, None)
+    np.power(sky_lin, 2.2, out=sky_lin)
+    return sky_lin
+
+
+def glare_image(cfg: FrameConfig, h: int, w: int, sun_uv: tuple[float, float] | None,
+                sun_angle_deg: float) -> np.ndarray | None:
+    """Veiling glare, (H, W, 3) float32 in linear light, or None: scattered sunlight in the
+    lens when the sun is in or near the view."""
+    clear = 1 - 0.85 * cfg.cloud_cover
+    if not (sun_angle_deg < 60 and clear > 0.2):
+        return None
+    veil = 0.25 * clear * cfg.sun_intensity * np.exp(-sun_angle_deg / 20.0)
+    glare = np.full((h, w), veil, dtype=np.float32)
+    if sun_uv is not None:
+        yy, xx = _grid(h, w)
+        dist = np.hypot(xx - sun_uv[0], yy - sun_uv[1])
+        glare += (0.8 * clear * np.exp(-dist / 40.0)).astype(np.float32)
+    return glare[..., None] * np.array([1.0, 0.97, 0.9], dtype=np.float32)
+
+
+def finish_sensor(scene_rgb: np.ndarray, background: np.ndarray, sky_lin: np.ndarray | None,
+                  glare: np.ndarray | None, cfg: FrameConfig) -> np.ndarray:
+    """:func:`apply_sensor` from its sky in linear light (:func:`sky_linear`, or None: no
+    sky) and its glare (:func:`glare_image`)."""
     if scene_rgb.dtype == np.uint8:
         lin = cv2.LUT(np.ascontiguousarray(scene_rgb), _TO_LINEAR)  # _TO_LINEAR[rgb], faster
     else:
         lin = _TO_LINEAR[scene_rgb]
     h, w = lin.shape[:2]
-    if sky is not None:
-        sky_lin = np.clip(sky, 0, None)
-        np.power(sky_lin, 2.2, out=sky_lin)
+    if sky_lin is not None:
         if sky_lin.dtype == lin.dtype:
             mask = np.ascontiguousarray(background, dtype=bool).view(np.uint8)
             lin = cv2.copyTo(sky_lin, mask, lin)  # in place, where the mask is set
@@ -117,16 +149,8 @@ def apply_sensor(
         lin *= _exposure_map(h, w, float(cfg.exposure_ev), float(cfg.vignetting))[..., None]
     else:
         lin *= np.float32(2.0**cfg.exposure_ev)
-    # Veiling glare: scattered sunlight in the lens when the sun is in or near the view.
-    clear = 1 - 0.85 * cfg.cloud_cover
-    if sun_angle_deg < 60 and clear > 0.2:
-        veil = 0.25 * clear * cfg.sun_intensity * np.exp(-sun_angle_deg / 20.0)
-        glare = np.full((h, w), veil, dtype=np.float32)
-        if sun_uv is not None:
-            yy, xx = _grid(h, w)
-            dist = np.hypot(xx - sun_uv[0], yy - sun_uv[1])
-            glare += (0.8 * clear * np.exp(-dist / 40.0)).astype(np.float32)
-        lin += glare[..., None] * np.array([1.0, 0.97, 0.9], dtype=np.float32)
+    if glare is not None:
+        lin += glare
     # Photon (shot) noise, variance shot_noise x signal, and read noise of read_noise / 255,
     # in linear units of full scale.
     noise = np.clip(lin, 0, None)
