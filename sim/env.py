@@ -54,6 +54,8 @@ vision method disregards.
 
 from __future__ import annotations
 
+import time
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -160,6 +162,9 @@ class GroundWireGraspEnv(gym.Env):
         self._cfg = None
         self._image = None
         self._images = True
+        #: seconds of the stages of the last step (physics, colour and id passes, sky,
+        #: sensor model, labels), for ``wiregrasp bench``; not part of the observation
+        self.last_timings: dict[str, float] = {}
 
     # ------------------------------------------------------------------ helpers
     def _numeric(self, name: str) -> float:
@@ -254,7 +259,9 @@ class GroundWireGraspEnv(gym.Env):
     def _observe(self) -> tuple[dict, dict]:
         sc = self._maker.scene
         d = sc.data
+        t0 = time.perf_counter()
         image, seg, T = self._maker.render_camera(self._cfg, image=self._images)
+        t1 = time.perf_counter()
         self._image, self._seg = image, seg
         central, fan = sc.rangefinder_readings()
         readings = np.concatenate([[central], fan]) if sc.range_sensor is not None else fan
@@ -265,7 +272,10 @@ class GroundWireGraspEnv(gym.Env):
                             QVEL_BOUND * self.velocity_limit).astype(np.float32),
             "range": np.clip(readings, -1.0, RANGE_MAX_M).astype(np.float32),
         }
-        return obs, self._oracle(seg, T)
+        oracle = self._oracle(seg, T)
+        self.last_timings = {**self.last_timings, **self._maker.last_timings,
+                             "camera_s": t1 - t0, "labels_s": time.perf_counter() - t1}
+        return obs, oracle
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -303,6 +313,7 @@ class GroundWireGraspEnv(gym.Env):
         mujoco.mj_forward(m, d)
         self._t = 0.0
         self._held = 0.0
+        self.last_timings = {}
         obs, oracle = self._observe()
         info = {**oracle, "set": set_name, "start": start, "config": cfg.row()}
         return obs, info
@@ -323,6 +334,7 @@ class GroundWireGraspEnv(gym.Env):
         # touching it at the same instant and the wire seated, without a break for HOLD_S.
         h = m.opt.timestep
         obstacle = False
+        t0 = time.perf_counter()
         for _ in range(self._substeps):
             mujoco.mj_step(m, d)
             contacts = self._contacts()
@@ -334,6 +346,7 @@ class GroundWireGraspEnv(gym.Env):
                 grasping = seat_mm <= 1000 * SEAT_TOL_M and seat_deg <= SEAT_TOL_DEG
             self._held = self._held + h if grasping else 0.0
         self._t += dt
+        self.last_timings = {"physics_s": time.perf_counter() - t0}
         obs, oracle = self._observe()
         seat_mm, seat_deg = self._seating()
         success = self._held >= HOLD_S - 1e-9

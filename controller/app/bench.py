@@ -7,7 +7,9 @@
   patch and scikit-learn's ``SVC.predict``) and OpenCV's Canny + HoughLines on the same frames.
 - loop: the closed loop's real-time factor (simulated seconds per wall second, 20 Hz camera, one
   process) with AHSL in the loop against the same episodes with the oracle's features, played
-  without the camera image (the env and controller alone) and with it rendered.
+  without the camera image (the env and controller alone) and with it rendered; and for each,
+  the median cost of a control step's stages (:data:`STAGES`), so that a change to any of them
+  shows before and after.
 """
 
 from __future__ import annotations
@@ -22,9 +24,87 @@ from sim.config import frame_rng
 from sim.frames import FrameMaker
 from sim.generate import generate
 
-from .episodes import EpisodeRunner, SourceSpec, episode_tasks
+from ..loop import run_episode
+from .episodes import EpisodeRunner, SourceSpec, episode_row, episode_tasks
 
-__all__ = ["run", "bench_sim", "bench_detector", "bench_loop", "render_frames"]
+__all__ = ["run", "bench_sim", "bench_detector", "bench_loop", "render_frames", "STAGES"]
+
+#: the stages of a control step the loop bench times (median ms per step), and what each is
+STAGES = {
+    "physics": "25 physics steps at 500 Hz and the grasp checks at each",
+    "colour": "the colour pass (scene update, culling, shadows, read-back)",
+    "ids": "the segmentation (geom id) pass",
+    "sky": "the sky and glare of the camera's pose (on a worker thread, during the render)",
+    "sky_wait": "waited for the sky after the render",
+    "sensor": "sky composite and sensor model on the render",
+    "labels": "the oracle's labels (wire line, visible wire pixels) and the observation",
+    "detector": "the feature source on the frame (a detector, or the oracle's truth)",
+    "controller": "the grasp controller and the loop's bookkeeping",
+    "env_step": "the whole env step (physics to labels)",
+}
+_ENV_STAGES = {"physics": "physics_s", "colour": "colour_s", "ids": "ids_s", "sky": "sky_s",
+               "sky_wait": "sky_wait_s", "sensor": "sensor_s", "labels": "labels_s"}
+
+
+class _StageClock:
+    """The env as the loop sees it (every attribute passed through), recording each step's
+    stage seconds (the env's ``last_timings``), its wall time and the time the loop spent
+    between two steps."""
+
+    def __init__(self, env):
+        self._env = env
+        self.rows: list[dict] = []
+        self._last_end: float | None = None
+
+    def __getattr__(self, name):
+        return getattr(self._env, name)
+
+    def reset(self, **kwargs):
+        out = self._env.reset(**kwargs)
+        self._last_end = time.perf_counter()
+        return out
+
+    def step(self, action):
+        t0 = time.perf_counter()
+        out = self._env.step(action)
+        t1 = time.perf_counter()
+        stages = self._env.last_timings
+        row = {k: stages.get(v, 0.0) for k, v in _ENV_STAGES.items()}
+        row["env_step"] = t1 - t0
+        row["between"] = t0 - self._last_end
+        self.rows.append(row)
+        self._last_end = t1
+        return out
+
+
+class _TimedSource:
+    """A feature source that records the seconds of each call."""
+
+    def __init__(self, source):
+        self._source = source
+        self.name = source.name
+        self.seconds: list[float] = []
+
+    def reset(self, seed: int, dt: float, env=None) -> None:
+        self._source.reset(seed, dt, env)
+
+    def __call__(self, obs, info):
+        t0 = time.perf_counter()
+        out = self._source(obs, info)
+        self.seconds.append(time.perf_counter() - t0)
+        return out
+
+
+def _play_timed(runner: EpisodeRunner, task, images: bool) -> tuple[dict, list[dict]]:
+    """One episode as ``EpisodeRunner.run`` plays it, with the stage seconds of every step."""
+    env, source = _StageClock(runner.env), _TimedSource(runner.source(task.spec))
+    res = run_episode(env, task.seed, arm=runner.arm, source=source, set_name=task.set,
+                      record=False, images=images)
+    # call k of the source precedes step k; the loop's own time is the rest of the gap
+    for row, detect in zip(env.rows, source.seconds, strict=False):
+        row["detector"] = detect
+        row["controller"] = max(0.0, row.pop("between") - detect)
+    return episode_row(task, res), env.rows
 
 
 def render_frames(count: int, seed: int, sets=("A", "B")):
@@ -78,15 +158,19 @@ def bench_loop(episodes: int, seed: int) -> dict:
         for label, spec, images in (("oracle", SourceSpec("oracle"), False),
                                     ("oracle_rendered", SourceSpec("oracle"), True),
                                     ("ahsl", SourceSpec("detector", "ahsl"), True)):
-            rows = [runner.run(t, images=images)[0]
-                    for t in episode_tasks(episodes, seed, spec)]
+            played = [_play_timed(runner, t, images) for t in episode_tasks(episodes, seed, spec)]
+            rows = [row for row, _ in played]
+            steps = [st for _, sts in played for st in sts]
             sim_s = sum(float(r["sim_time_s"]) for r in rows)
             wall = sum(float(r["wall_s"]) for r in rows)
             res[label] = {"episodes": len(rows), "sim_s": sim_s, "wall_s": wall,
                           "realtime_factor": sim_s / wall,
                           "realtime_factor_median": statistics.median(
                               float(r["realtime_factor"]) for r in rows),
-                          "ms_per_step": 1000 * wall / (sim_s * 20)}
+                          "ms_per_step": 1000 * wall / (sim_s * 20),
+                          "steps": len(steps),
+                          "stages_ms": {k: 1000 * statistics.median(st[k] for st in steps)
+                                        for k in STAGES} if steps else {}}
     finally:
         runner.close()
     return res
@@ -117,6 +201,17 @@ def run(only: str = "all", frames: int = 40, seed: int = 2024, model: str | None
             print(f"loop ({k}): real-time factor {v['realtime_factor']:.2f} over {v['episodes']} "
                   f"episodes ({v['sim_s']:.1f} s simulated in {v['wall_s']:.1f} s), "
                   f"{v['ms_per_step']:.1f} ms per 50 ms control step")
+        print(stage_table(r))
     return figures
 
 
+def stage_table(loop: dict) -> str:
+    """The loop's stage costs, one column per source: median ms per control step."""
+    labels = list(loop)
+    lines = ["loop stages, median ms per control step (" + ", ".join(
+        f"{k}: {loop[k].get('steps', 0)} steps" for k in labels) + "):",
+             f"  {'stage':12s}" + "".join(f"{k:>17s}" for k in labels)]
+    for stage, what in STAGES.items():
+        vals = [loop[k].get("stages_ms", {}).get(stage, float("nan")) for k in labels]
+        lines.append(f"  {stage:12s}" + "".join(f"{x:17.2f}" for x in vals) + f"   {what}")
+    return "\n".join(lines)
