@@ -8,9 +8,7 @@ docs/CONVENTIONS.md §1 and §3 from the camera's pose and intrinsics and the wi
 
 from __future__ import annotations
 
-import os
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import cv2
@@ -129,13 +127,8 @@ class FrameMaker:
     """Scene + renderer of one process: ``make(cfg)`` gives a :class:`Frame`."""
 
     def __init__(self, opts: GenerationOptions | None = None,
-                 scene_options: SceneOptions | None = None, overlap: bool = False) -> None:
+                 scene_options: SceneOptions | None = None) -> None:
         self.opts = opts or GenerationOptions()
-        #: compute the sky and glare of a frame on a worker thread while the scene renders
-        #: (the renderer and numpy release the GIL); the frames are the same either way
-        self.overlap = overlap
-        self._pool: ThreadPoolExecutor | None = None
-        self._pool_pid = None
         #: seconds of the stages of the last :meth:`render_camera`
         self.last_timings: dict[str, float] = {}
         so = scene_options or SceneOptions(width=self.opts.width, height=self.opts.height)
@@ -191,34 +184,12 @@ class FrameMaker:
 
     def _render(self, cfg: FrameConfig, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
         """Colour and geom ids of the current state, and :meth:`_sky_and_glare` of pose
-        ``T``, computed meanwhile (``overlap``).  ``last_timings``: the renderer's, the sky's
-        own seconds and, overlapped, the seconds waited for it after the render."""
-        if not self.overlap:
-            rgb, seg = self.renderer.render(self.scene.data)
-            t0 = time.perf_counter()
-            prepared = self._sky_and_glare(cfg, T)
-            sky_s = time.perf_counter() - t0
-            self.last_timings = {**self.renderer.last_timings, "sky_s": sky_s,
-                                 "sky_wait_s": sky_s}
-            return rgb, seg, prepared
-        if self._pool is None or self._pool_pid != os.getpid():  # a fork has no threads
-            self._pool = ThreadPoolExecutor(1, thread_name_prefix="wiregrasp-sky")
-            self._pool_pid = os.getpid()
-        sky = self._pool.submit(self._timed, self._sky_and_glare, cfg, T)
-        try:
-            rgb, seg = self.renderer.render(self.scene.data)
-        finally:
-            t0 = time.perf_counter()
-            prepared, sky_s = sky.result()
-        self.last_timings = {**self.renderer.last_timings, "sky_s": sky_s,
-                             "sky_wait_s": time.perf_counter() - t0}
-        return rgb, seg, prepared
-
-    @staticmethod
-    def _timed(fn, *args):
+        ``T``.  ``last_timings``: the renderer's and the sky's seconds."""
+        rgb, seg = self.renderer.render(self.scene.data)
         t0 = time.perf_counter()
-        out = fn(*args)
-        return out, time.perf_counter() - t0
+        prepared = self._sky_and_glare(cfg, T)
+        self.last_timings = {**self.renderer.last_timings, "sky_s": time.perf_counter() - t0}
+        return rgb, seg, prepared
 
     def _pose_scene(self, cfg: FrameConfig) -> None:
         """Apply ``cfg`` to the model and put the camera where it asks."""
@@ -284,7 +255,7 @@ class FrameMaker:
         self._pose_scene(cfg)
         t1 = time.perf_counter()
         T = self.camera_pose_cv()
-        rgb, seg, sky = self._render(cfg, T)  # the sky meanwhile: its time counts as render's
+        rgb, seg, sky = self._render(cfg, T)
         t2 = time.perf_counter()
         image, sun_angle = self._camera_image(cfg, rgb, seg, T, sky)
         t3 = time.perf_counter()
@@ -317,7 +288,4 @@ class FrameMaker:
         )
 
     def close(self) -> None:
-        if self._pool is not None and self._pool_pid == os.getpid():
-            self._pool.shutdown()
-        self._pool = None
         self.renderer.close()

@@ -96,8 +96,8 @@ def apply_sensor(
     scene_rgb: MuJoCo's render (uint8); background: (H, W) bool, pixels no geom covers;
     sun_uv: the sun's pixel position (may lie outside the image) or None when behind the camera.
 
-    The same as :func:`finish_sensor` on :func:`sky_linear` and :func:`glare_image`, which
-    need only the camera's pose and can be computed while the scene renders.  What depends
+    The same as :func:`finish_sensor` on :func:`sky_linear` and :func:`glare_image` (which
+    need only the camera's pose, not the render).  What depends
     only on the config and the image size (the sensor noise of ``noise_seed``, exposure and
     vignetting, the output curve) is computed once and kept for the frames that follow (an
     episode's frames share one config); the image is the same either way.

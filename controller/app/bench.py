@@ -34,8 +34,7 @@ STAGES = {
     "physics": "25 physics steps at 500 Hz and the grasp checks at each",
     "colour": "the colour pass (scene update, culling, shadows, read-back)",
     "ids": "the segmentation (geom id) pass",
-    "sky": "the sky and glare of the camera's pose (on a worker thread, during the render)",
-    "sky_wait": "waited for the sky after the render",
+    "sky": "the sky and glare of the camera's pose",
     "sensor": "sky composite and sensor model on the render",
     "labels": "the oracle's labels (wire line, visible wire pixels) and the observation",
     "detector": "the feature source on the frame (a detector, or the oracle's truth)",
@@ -43,7 +42,7 @@ STAGES = {
     "env_step": "the whole env step (physics to labels)",
 }
 _ENV_STAGES = {"physics": "physics_s", "colour": "colour_s", "ids": "ids_s", "sky": "sky_s",
-               "sky_wait": "sky_wait_s", "sensor": "sensor_s", "labels": "labels_s"}
+               "sensor": "sensor_s", "labels": "labels_s"}
 
 
 class _StageClock:

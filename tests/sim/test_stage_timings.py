@@ -1,5 +1,4 @@
-"""The stage seconds the env and the frame maker record for ``wiregrasp bench --only loop``,
-and the sky computed during the render (``overlap``) giving the same frames."""
+"""The stage seconds the env and the frame maker record for ``wiregrasp bench --only loop``."""
 
 import gymnasium as gym
 import numpy as np
@@ -8,11 +7,8 @@ import pytest
 import sim
 from controller.app import bench
 from controller.app.episodes import EpisodeRunner, SourceSpec, episode_tasks
-from sim.config import frame_rng
-from sim.frames import FrameMaker
 
-ENV_STAGES = {"physics_s", "colour_s", "ids_s", "sky_s", "sky_wait_s", "sensor_s", "camera_s",
-              "labels_s"}
+ENV_STAGES = {"physics_s", "colour_s", "ids_s", "sky_s", "sensor_s", "camera_s", "labels_s"}
 
 
 @pytest.mark.parametrize("images", [True, False])
@@ -22,7 +18,7 @@ def test_env_records_the_stages_of_a_step(images):
         obs, info = env.reset(seed=3, options={"images": images})
         obs, *_, info = env.step(np.zeros(env.action_space.shape, np.float32))
         t = env.last_timings
-        assert set(t) >= ENV_STAGES - ({"sky_wait_s"} if not images else set())
+        assert set(t) == ENV_STAGES
         assert all(v >= 0 for v in t.values())
         assert t["ids_s"] > 0 and t["physics_s"] > 0
         assert (t["colour_s"] > 0) == images and (t["sensor_s"] > 0) == images
@@ -30,21 +26,6 @@ def test_env_records_the_stages_of_a_step(images):
         assert "last_timings" not in info and set(obs) == {"image", "qpos", "qvel", "range"}
     finally:
         env.close()
-
-
-def test_sky_during_the_render_gives_the_same_frames():
-    serial, overlapped = FrameMaker(), FrameMaker(overlap=True)
-    try:
-        for s in "AB":
-            for i in range(3):
-                cfg = serial.sample(frame_rng(12, s, i), s)
-                a, b = serial.make(cfg), overlapped.make(cfg)
-                assert np.array_equal(a.image, b.image) and np.array_equal(a.mask, b.mask)
-                assert a.labels == b.labels
-        assert overlapped.last_timings["sky_s"] > 0
-    finally:
-        serial.close()
-        overlapped.close()
 
 
 def test_loop_bench_times_every_stage():
