@@ -55,7 +55,11 @@ def _cloud_field(rays: np.ndarray, seed: int) -> np.ndarray:
     for freq, w, phase, weight in _cloud_waves(seed):
         if freq not in scaled:
             scaled[freq] = freq * rays
-        acc += np.sin(scaled[freq] @ w + phase) / weight
+        wave = scaled[freq] @ w
+        wave += phase
+        np.sin(wave, out=wave)
+        wave /= weight
+        acc += wave
     return acc / 3.0
 
 
@@ -146,7 +150,7 @@ def finish_sensor(scene_rgb: np.ndarray, background: np.ndarray, sky_lin: np.nda
         else:
             np.copyto(lin, sky_lin, where=background[..., None])
     if cfg.vignetting > 0:
-        lin *= _exposure_map(h, w, float(cfg.exposure_ev), float(cfg.vignetting))[..., None]
+        lin *= _exposure_map(h, w, float(cfg.exposure_ev), float(cfg.vignetting), lin.shape[2])
     else:
         lin *= np.float32(2.0**cfg.exposure_ev)
     if glare is not None:
@@ -183,12 +187,13 @@ def _grid(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=4)
-def _exposure_map(h: int, w: int, exposure_ev: float, vignetting: float) -> np.ndarray:
-    """The exposure gain times the vignetting falloff, (H, W) float32."""
+def _exposure_map(h: int, w: int, exposure_ev: float, vignetting: float,
+                  channels: int) -> np.ndarray:
+    """The exposure gain times the vignetting falloff, (H, W, channels) float32."""
     gain = np.float32(2.0**exposure_ev)
     yy, xx = _grid(h, w)
     r2 = ((xx - (w - 1) / 2) ** 2 + (yy - (h - 1) / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
-    return _frozen(gain * (1 - vignetting * r2))
+    return _frozen(np.repeat((gain * (1 - vignetting * r2))[..., None], channels, axis=2))
 
 
 @functools.lru_cache(maxsize=2)
