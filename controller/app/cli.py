@@ -278,7 +278,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--lbp-radius", type=float, default=2.0, help="LBP R (default 2)")
     t.add_argument("--C", type=float, default=None, help="SVM C (default: the model's)")
     t.add_argument("--gamma", type=float, default=None, help="RBF gamma (default: the model's)")
-    t.add_argument("--grid-search", action="store_true", help="GridSearchCV over (C, gamma)")
+    t.add_argument("--grid-search", action=argparse.BooleanOptionalAction, default=True,
+                   help="choose the SVM's (C, gamma) by cross-validated grid search (default; "
+                        "--no-grid-search keeps --C and --gamma, or the paper's (2.0, 45.2), "
+                        "which belong to the paper's feature scaling, not this one's)")
     t.add_argument("--scaler", choices=["balanced", "standard", "none"], default="balanced",
                    help="feature scaling stored in the model (default balanced: each column to "
                         "unit spread, times its group's weight beta or 1 - beta)")

@@ -18,6 +18,8 @@ from detector.baselines import train_hog_svm
 from detector.train import initial_subset
 from sim.dataset import open_dataset, patch_labels, training_patches
 
+from .errors import UsageError
+
 __all__ = ["training_samples", "subsample", "train_method"]
 
 
@@ -67,4 +69,19 @@ def train_method(method: str, data: list, *, seed: int = 0, patch_size: int = 12
     else:
         det = detector.train(samples, m=patch_size, per_image=per_image, rng=rng, **options)
     det.training["data"] = [Path(d).name for d in data]
+    _check_useful(det, samples)
     return det, len(samples)
+
+
+def _check_useful(det, samples) -> None:
+    """Refuse a model no better on its own training frames than answering "no wire" on
+    every frame: a default that fails silently is worse than an error."""
+    acc = det.training.get("threshold_train_accuracy")
+    if acc is None or not samples:
+        return
+    none = sum(not int(t["has_wire"]) for *_, t in samples) / len(samples)
+    if acc <= none:
+        raise UsageError(
+            f"the trained model scores {acc:.3f} on its own training frames, no better than "
+            f"answering 'no wire' on every frame ({none:.3f}): the SVM's (C, gamma) do not suit "
+            "these features; train with --grid-search (the default) or give --C and --gamma")
