@@ -373,6 +373,7 @@ class FrameRenderer:
         self._gl_module = None
         self.last_timings: dict[str, float] = {}
         self._slab_lists: OrderedDict[tuple[int, int, int], tuple[int, int]] = OrderedDict()
+        self._slab_asked: OrderedDict[tuple[int, int, int], None] = OrderedDict()
 
     def _current(self) -> None:
         """Make this renderer's GL context current, opening it (and uploading the model's
@@ -468,19 +469,26 @@ class FrameRenderer:
             if geom.type != _G.mjGEOM_MESH or geom.dataid != 2 * pieces.mesh_id:
                 continue  # not the mesh's own list (e.g. its convex hull is shown)
             window = self._slab_list(gl, pieces, *slabs[geom.objid])
-            if window > base:  # mjr_render calls list baseMesh + dataid
+            if window is not None and window > base:  # mjr_render calls list baseMesh + dataid
                 geom.dataid = window - base
 
-    def _slab_list(self, gl, pieces: _MeshPieces, first: int, last: int) -> int:
+    def _slab_list(self, gl, pieces: _MeshPieces, first: int, last: int) -> int | None:
         """The display list of slabs ``first``..``last`` (widened to whole pairs of slabs, so
-        that successive frames share lists) of a mesh, compiled on first use; the least
-        recently used lists are freed beyond ``SLAB_LIST_FACES`` faces."""
+        that successive frames share lists) of a mesh, compiled when they are asked for the
+        second time (a list costs more to compile than it saves in one frame; a frame of a
+        data set rarely repeats one, a loop's next frame mostly does); None: draw it whole.
+        The least recently used lists are freed beyond ``SLAB_LIST_FACES`` faces."""
         first, last = first - first % 2, last + 1 - last % 2
         key = (pieces.mesh_id, first, last)
         cache = self._slab_lists
         if key in cache:
             cache.move_to_end(key)
             return cache[key][0]
+        if key not in self._slab_asked:
+            self._slab_asked[key] = None
+            while len(self._slab_asked) > 512:
+                self._slab_asked.popitem(last=False)
+            return None
         vert, normal, tex = pieces.arrays(first, last)
         cache[key] = (_compile_triangles(gl, vert, normal, tex), len(vert) // 3)
         while len(cache) > 1 and sum(n for _, n in cache.values()) > SLAB_LIST_FACES:
