@@ -24,8 +24,9 @@ episode in ten the wire starts out of view, 42 to 47 degrees to the side of the 
   ``images=False`` plays the episode without the camera image (``obs["image"]`` black), for
   feature sources that do not look at it (the oracle, the rangefinders).  The segmentation pass
   still runs (the oracle counts the wire's visible pixels), physics, rangefinders and labels are
-  the same, and no random draw depends on it, so the episode is the same, about six times as
-  fast (a control step 5.9 ms against 36.5 ms, ``wiregrasp bench --only loop``).
+  the same, and no random draw depends on it, so the episode is the same, about four times as
+  fast (a control step 4.4 ms against 17.4 ms, ``wiregrasp bench --only loop`` on the shared
+  2-core machine; its stage table has the cost of each part of a step).
 - Reward: ``-|λ|/160 - |θ|/90`` (alignment) ``- |d - d*|/0.3`` (approach to the seated distance
   d* of the camera from the wire axis) ``+ 10`` once the grasp holds; terms in ``info``.
 - Terminates when the grasp holds or the arm touches an obstacle; truncates after 20 s of
