@@ -1,7 +1,9 @@
-"""AHSL ground-wire detector (pure vision on numpy arrays).
+"""Ground-wire detectors (pure vision on numpy arrays): the paper's AHSL, the project's
+``ahsl-plus`` and the baselines.
 
 >>> import detector
->>> det = detector.load()            # the bundled model, or detector.load("model.npz")
+>>> det = detector.load_plus()       # ahsl-plus, the bundled model (or a path)
+>>> det = detector.load()            # the paper's AHSL, bundled, or detector.load("model.npz")
 >>> d = det.detect(image)            # (H, W) or (H, W, 3) uint8
 >>> d.found, d.theta_deg, d.lambda_px
 """
@@ -24,6 +26,8 @@ from .lbp import lbp
 from .line import fit_line, line_from_theta_lambda, ransac_iterations, theta_lambda_from_line
 from .metrics import evaluate, is_correct
 from .patches import grid_boxes, patch_count, stride
+from .plus import AhslPlus, load_plus
+from .plustrain import train_plus
 from .robot import robot_mask
 from .svm import RBFDecision, fit_svm
 from .train import choose_thresholds, sample_boxes, train
@@ -32,6 +36,9 @@ __all__ = [
     "DetectorError",
     "Detection",
     "Detector",
+    "AhslPlus",
+    "load_plus",
+    "train_plus",
     "Params",
     "load",
     "bundled_model_path",

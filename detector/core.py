@@ -31,7 +31,8 @@ __all__ = [
 ]
 
 #: The file name of each trained method's bundled model in ``assets/models``.
-BUNDLED_MODELS = {"ahsl": "ahsl_default.npz", "hog-svm": "hogsvm_default.npz"}
+BUNDLED_MODELS = {"ahsl": "ahsl_default.npz", "ahsl-plus": "ahslplus_default.npz",
+                  "hog-svm": "hogsvm_default.npz"}
 
 
 def bundled_model_path(method: str = "ahsl") -> Path:

@@ -8,6 +8,7 @@ as one JSON object.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -25,7 +26,7 @@ from .campaign import run_campaign
 from .episodes import SourceSpec, run_grasp, summary_table
 from .errors import USER_ERRORS, UsageError
 from .evaluation import detect_images, evaluate_dataset, format_evaluation
-from .methods import METHODS, TRAINABLE
+from .methods import DEFAULT_METHOD, METHODS, TRAINABLE
 from .training import train_method
 
 __all__ = ["main", "build_parser"]
@@ -119,7 +120,8 @@ def cmd_self_mask(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- detector commands
 def cmd_train(args: argparse.Namespace) -> int:
-    options = {"C": args.C, "gamma": args.gamma, "grid_search": args.grid_search}
+    options = {} if args.method == "ahsl-plus" else \
+        {"C": args.C, "gamma": args.gamma, "grid_search": args.grid_search}
     if args.method == "ahsl":
         options.update(beta=args.beta, filter=args.filter, P=args.lbp_points, R=args.lbp_radius,
                        scaler=args.scaler, mining_rounds=args.mining_rounds,
@@ -130,9 +132,17 @@ def cmd_train(args: argparse.Namespace) -> int:
                                **options)
     path = det.save(args.out)
     info = det.training
-    print(f"trained {args.method} on {frames} frames ({info.get('n_train')} patches, "
-          f"{info.get('n_support')} support vectors) -> {path}")
-    _write_json(args.json, {"model": str(path), "params": det.params.to_json(), **info})
+    if args.method == "ahsl-plus":
+        print(f"trained {args.method} on {frames} frames ({info.get('n_patches')} patches; "
+              f"held-out folds: patch precision {info.get('crossfit_patch_precision', 0):.3f}, "
+              f"true-positive rate {info.get('crossfit_patch_tpr', 0):.3f}, frame accuracy "
+              f"{info.get('train_frame_accuracy_crossfit', 0):.3f}) -> {path}")
+        params = dataclasses.asdict(det.params)
+    else:
+        print(f"trained {args.method} on {frames} frames ({info.get('n_train')} patches, "
+              f"{info.get('n_support')} support vectors) -> {path}")
+        params = det.params.to_json()
+    _write_json(args.json, {"model": str(path), "params": params, **info})
     return 0
 
 
@@ -182,11 +192,11 @@ def _source_spec(args: argparse.Namespace) -> SourceSpec:
         if perturbed:
             raise UsageError("--noise-*, --dropout and --bias-* perturb the oracle's features: "
                              "use them with --features oracle")
-        if args.model is not None and args.method not in ("ahsl", "hog-svm"):
-            raise UsageError(f"--model is for trained methods (ahsl, hog-svm); {args.method} "
-                             "has no model file")
+        if args.model is not None and args.method not in TRAINABLE:
+            raise UsageError(f"--model is for trained methods ({', '.join(TRAINABLE)}); "
+                             f"{args.method} has no model file")
         return SourceSpec("detector", args.method, args.model)
-    if args.model is not None or args.method != "ahsl":
+    if args.model is not None or args.method != DEFAULT_METHOD:
         raise UsageError("--method and --model choose the detector: use them with "
                          "--features detector")
     return SourceSpec("perturbed", **errors) if perturbed else SourceSpec("oracle")
@@ -265,8 +275,10 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train a detector on generated data sets")
     t.add_argument("--data", required=True, nargs="+", metavar="DIR", help="data set(s)")
     t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (.npz)")
-    t.add_argument("--method", default="ahsl", choices=TRAINABLE,
-                   help="detector method to train (default ahsl)")
+    t.add_argument("--method", default=DEFAULT_METHOD, choices=TRAINABLE,
+                   help=f"detector method to train (default {DEFAULT_METHOD}; its options are "
+                        "chosen on held-out folds: the SVM options below are for ahsl and "
+                        "hog-svm)")
     t.add_argument("--beta", type=_fraction, default=0.2,
                    help="mixing coefficient of global features, eq. 12 (default 0.2)")
     t.add_argument("--filter", choices=["adaptive", "adaptive-abs", "fixed", "off"],
@@ -301,8 +313,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="accuracy (docs/CONVENTIONS.md §1) of a method on a data set")
     e.add_argument("--data", required=True, metavar="DIR")
     e.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
-    e.add_argument("--method", default="ahsl", choices=METHODS,
-                   help="detection method (default ahsl)")
+    e.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
+                   help=f"detection method (default {DEFAULT_METHOD})")
     e.add_argument("--limit", type=_positive_int, default=None, help="first N frames only")
     e.add_argument("--gallery", metavar="PNG", default=None,
                    help="draw the worst frames (true and detected lines, positive patches, "
@@ -313,8 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("detect", help="detect the wire in images: one JSON line per image")
     d.add_argument("images", nargs="+", metavar="IMAGE")
     d.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
-    d.add_argument("--method", default="ahsl", choices=[m for m in METHODS if m != "rangefinder"],
-                   help="vision method (default ahsl)")
+    d.add_argument("--method", default=DEFAULT_METHOD,
+                   choices=[m for m in METHODS if m != "rangefinder"],
+                   help=f"vision method (default {DEFAULT_METHOD})")
     common(d)
     d.set_defaults(func=cmd_detect)
 
@@ -346,8 +359,9 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--features", choices=["detector", "oracle"], default="detector",
                     help="detector: --method on every frame; oracle: the ground truth "
                          "(default detector)")
-    gr.add_argument("--method", default="ahsl", choices=METHODS,
-                    help="detection method with --features detector (default ahsl)")
+    gr.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
+                    help=f"detection method with --features detector (default "
+                         f"{DEFAULT_METHOD})")
     gr.add_argument("--model", metavar="MODEL",
                     help="model file of a trained method (default: the bundled one)")
     gr.add_argument("--set", choices=["A", "B", "AB"], default="AB",

@@ -1,12 +1,14 @@
 """``wiregrasp demo``: the main job on defaults.
 
-1. Renders a few labelled frames of set A and set B, runs the bundled AHSL detector on them and
-   writes a contact sheet (true line green, detected line magenta).
+1. Renders a few labelled frames of set A and set B, runs the bundled models of the paper's
+   AHSL and of the project's best detector (``ahsl-plus``) on them, prints their still-frame
+   accuracy side by side and writes a contact sheet of ``ahsl-plus``'s answers (true line
+   green, detected line magenta).
 2. Plays 10 randomised closed-loop grasp episodes (alternating set A and set B conditions) with
-   the bundled AHSL model in the loop, and writes the report folder: ``episodes.csv`` (one row
-   per episode), ``summary.json``, ``errors.png`` (θ and λ error of the features the controller
-   used, against time, for every episode, with the states shaded) and ``episode.mp4`` (episode
-   0, lines and state drawn on every frame).
+   the bundled ``ahsl-plus`` model in the loop, and writes the report folder: ``episodes.csv``
+   (one row per episode), ``summary.json``, ``errors.png`` (θ and λ error of the features the
+   controller used, against time, for every episode, with the states shaded) and
+   ``episode.mp4`` (episode 0, lines and state drawn on every frame).
 """
 
 from __future__ import annotations
@@ -18,39 +20,40 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-import detector
 from conventions import atomic_path, atomic_write_bytes
+from detector.metrics import evaluate
 from sim.contact import annotate, contact_sheet
 from sim.dataset import open_dataset
 from sim.generate import generate
 
 from .episodes import SourceSpec, run_grasp, summary_table
+from .methods import DEFAULT_METHOD, make_detector
 
-__all__ = ["run", "plot_errors"]
+__all__ = ["run", "plot_errors", "STILL_METHODS"]
+
+#: The still-frame table: the paper's AHSL and the project's best detector, side by side.
+STILL_METHODS = ("ahsl", DEFAULT_METHOD)
 
 STATE_COLOURS = {"search": "#f4cccc", "align": "#fff2cc", "approach": "#d9ead3",
                  "close": "#cfe2f3", "verify": "#d9d2e9", "retry": "#fce5cd", "abort": "#cccccc"}
 
 
 def _contact_sheet(out: Path, frames: int, seed: int, progress: bool) -> dict:
-    summary: dict = {"sets": {}}
-    try:
-        det = detector.load(None)
-    except detector.DetectorError:
-        det = None
+    summary: dict = {"sets": {}, "methods": list(STILL_METHODS)}
+    dets = {m: make_detector(m) for m in STILL_METHODS}
     tiles = []
     for s in ("A", "B"):
         gs = generate(s, frames, seed, out / f"set_{s}", progress=progress)
         ds = open_dataset(out / f"set_{s}")
         entry = {"frames": len(ds), "frames_per_s": round(gs.fps, 1)}
-        if det is not None:
-            res = detector.evaluate(det.detect, ds.frames(), method="ahsl")
-            entry.update(accuracy=res["accuracy"], correct=res["correct"],
-                         ms_per_frame=res["ms_per_frame"])
+        for m, det in dets.items():
+            res = evaluate(det.detect, ds.frames(), method=m)
+            entry[m] = {"accuracy": res["accuracy"], "correct": res["correct"],
+                        "ms_per_frame": res["ms_per_frame"]}
         summary["sets"][s] = entry
         for i in range(min(len(ds), 8)):
             image = ds.image(i)
-            d = det.detect(image).as_dict() if det is not None else None
+            d = dets[DEFAULT_METHOD].detect(image).as_dict()
             tiles.append(annotate(image, ds.rows[i], d, ds.mask(i)))
     summary["contact_sheet"] = str(contact_sheet(tiles, out / "contact_sheet.png", columns=4))
     return summary
@@ -101,12 +104,13 @@ def run(out: str | Path = "out/demo", *, frames: int = 12, seed: int = 7, episod
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary = _contact_sheet(out, frames, seed, progress)
-    print(f"{'set':<4}{'frames':>8}{'accuracy':>10}{'ms/frame':>10}   (still frames)")
+    head = "".join(f"{m + ' acc':>15}{'ms/frame':>10}" for m in STILL_METHODS)
+    print(f"{'set':<4}{'frames':>8}{head}   (still frames)")
     for s, e in summary["sets"].items():
-        acc = f"{e['accuracy']:.3f}" if "accuracy" in e else "-"
-        ms = f"{e['ms_per_frame']:.1f}" if "ms_per_frame" in e else "-"
-        print(f"{s:<4}{e['frames']:>8}{acc:>10}{ms:>10}")
-    spec = SourceSpec("detector", "ahsl")
+        cols = "".join(f"{e[m]['accuracy']:>15.3f}{e[m]['ms_per_frame']:>10.1f}"
+                       for m in STILL_METHODS)
+        print(f"{s:<4}{e['frames']:>8}{cols}")
+    spec = SourceSpec("detector", DEFAULT_METHOD)
     rows, traces, grasp = run_grasp(
         spec, episodes, seed, out, workers=workers, video=str(out / "episode.mp4"),
         keep_steps=True, progress=progress)
@@ -121,7 +125,7 @@ def run(out: str | Path = "out/demo", *, frames: int = 12, seed: int = 7, episod
         print(f"{r['episode']:>3} {r['seed']:>5} {r['set']:>3} {r['reason']:<18} "
               f"{r['sim_time_s']:>6} {r['found_rate']:>6} {r['mean_abs_dtheta_deg']:>6} "
               f"{r['mean_abs_dlambda_px']:>6}")
-    print(summary_table("ahsl", grasp))
+    print(summary_table(DEFAULT_METHOD, grasp))
     print(f"report: {out} (episodes.csv, summary.json, errors.png, episode.mp4, "
           f"contact_sheet.png)")
     return summary

@@ -29,7 +29,7 @@ from sim.distributed import ray_map
 
 from ..arm import ArmModel
 from ..loop import REASONS, DetectorSource, OracleSource, PerturbedOracleSource, run_episode
-from .methods import make_loop_detector
+from .methods import DEFAULT_METHOD, make_loop_detector
 from .video import record_episode
 
 __all__ = ["SourceSpec", "EpisodeTask", "episode_tasks", "EpisodeRunner", "run_tasks",
@@ -48,7 +48,7 @@ class SourceSpec:
     """
 
     features: str = "oracle"
-    method: str = "ahsl"
+    method: str = DEFAULT_METHOD
     model: str | None = None
     sigma_theta_deg: float = 0.0
     sigma_lambda_px: float = 0.0

@@ -17,11 +17,13 @@ from detector.baselines import make_baseline
 from detector.rangefinder import RangefinderDetector, RangefinderGeometry
 from sim.scene import camera_fovy_deg, rangefinder_geometry
 
-__all__ = ["METHODS", "TRAINABLE", "MethodError", "make_detector", "frame_inputs",
-           "range_readings", "make_loop_detector", "loop_rangefinder"]
+__all__ = ["METHODS", "TRAINABLE", "DEFAULT_METHOD", "MethodError", "make_detector",
+           "frame_inputs", "range_readings", "make_loop_detector", "loop_rangefinder"]
 
-METHODS = ("ahsl", "hough", "hog-svm", "lbp-fcm", "rangefinder")
-TRAINABLE = ("ahsl", "hog-svm")
+METHODS = ("ahsl-plus", "ahsl", "hough", "hog-svm", "lbp-fcm", "rangefinder")
+TRAINABLE = ("ahsl-plus", "ahsl", "hog-svm")
+#: The project's best detector: the default of detect, evaluate, train, grasp and the demo.
+DEFAULT_METHOD = "ahsl-plus"
 LOOP_MIN_PATCHES = 12
 
 
@@ -41,6 +43,8 @@ def make_detector(method: str, model: str | None = None, dataset=None):
     _check(method)
     if method == "ahsl":
         return detector.load(model)
+    if method == "ahsl-plus":
+        return detector.load_plus(model)
     if method == "rangefinder":
         if dataset is None:
             raise MethodError("the rangefinder baseline reads range sensors, not images: use it "
@@ -63,7 +67,9 @@ def make_loop_detector(method: str, model: str | None = None):
     """The detector of ``method`` for the closed loop: as :func:`make_detector`, and for the
     rangefinder the robot model's beams and the camera's intrinsics (no data set needed).
 
-    The patch methods (ahsl, hog-svm) fit their line the loop's way: centred between the two
+    ``ahsl-plus`` runs as on still frames (its band line step centres the line between the
+    wire's edges and its frame decision was chosen on held-out frames). The paper's patch
+    methods (ahsl, hog-svm) fit their line the loop's way: centred between the two
     edge bands a near wire gives (``centre_pairs``), and at least ``LOOP_MIN_PATCHES`` patches
     (the still-frame thresholds, chosen to keep false alarms off frames without a wire, would
     drop most of a near wire's frames; in the loop the tracker's gate rejects a stray line).

@@ -15,6 +15,7 @@ from tqdm import tqdm
 
 import detector
 from detector.baselines import train_hog_svm
+from detector.robot import robot_mask
 from detector.train import initial_subset
 from sim.dataset import open_dataset, patch_labels, training_patches
 
@@ -55,15 +56,20 @@ def subsample(samples: list[tuple], per_image: int, rng: np.random.Generator) ->
 def train_method(method: str, data: list, *, seed: int = 0, patch_size: int = 12,
                  per_image: int = 24, frames_per_set: int | None = None, progress: bool = True,
                  **options):
-    """Train ``method`` (``ahsl`` or ``hog-svm``) on the data sets in the folders ``data``;
-    returns (the detector, the number of frames used). ``options`` go to the method's trainer
-    (for ahsl: beta, filter, P, R, C, gamma, grid_search, scaler, mining_rounds,
-    mine_per_image; for hog-svm: C, gamma, grid_search)."""
+    """Train ``method`` (``ahsl-plus``, ``ahsl`` or ``hog-svm``) on the data sets in the
+    folders ``data``; returns (the detector, the number of frames used). ``options`` go to the
+    method's trainer (for ahsl: beta, filter, P, R, C, gamma, grid_search, scaler,
+    mining_rounds, mine_per_image; for hog-svm: C, gamma, grid_search; ahsl-plus has none:
+    its classifiers and frame threshold are chosen on held-out folds of the training frames).
+    Every method learns off the robot's own pixels (the self mask), as it detects."""
     rng = np.random.default_rng(seed)
     sets = [open_dataset(d) for d in data]
     samples = training_samples(sets, patch_size, per_image, rng, frames_per_set,
                                progress=progress)
-    if method == "hog-svm":
+    if method == "ahsl-plus":
+        ignore = robot_mask(samples[0][0].shape) if samples else None
+        det = detector.train_plus(samples, ignore=ignore, rng=rng, progress=progress)
+    elif method == "hog-svm":
         keep = {k: options[k] for k in ("C", "gamma", "grid_search") if k in options}
         det = train_hog_svm(subsample(samples, per_image, rng), m=patch_size, rng=rng, **keep)
     else:
@@ -76,12 +82,15 @@ def train_method(method: str, data: list, *, seed: int = 0, patch_size: int = 12
 def _check_useful(det, samples) -> None:
     """Refuse a model no better on its own training frames than answering "no wire" on
     every frame: a default that fails silently is worse than an error."""
-    acc = det.training.get("threshold_train_accuracy")
+    acc = det.training.get("threshold_train_accuracy",
+                           det.training.get("train_frame_accuracy_crossfit"))
     if acc is None or not samples:
         return
     none = sum(not int(t["has_wire"]) for *_, t in samples) / len(samples)
     if acc <= none:
         raise UsageError(
             f"the trained model scores {acc:.3f} on its own training frames, no better than "
-            f"answering 'no wire' on every frame ({none:.3f}): the SVM's (C, gamma) do not suit "
-            "these features; train with --grid-search (the default) or give --C and --gamma")
+            f"answering 'no wire' on every frame ({none:.3f}): "
+            + ("train on more frames of both sets" if det.name == "ahsl-plus" else
+               "the SVM's (C, gamma) do not suit these features; train with --grid-search "
+               "(the default) or give --C and --gamma"))

@@ -106,11 +106,12 @@ def hog_svm():
     return detector.train_hog_svm(samples, rng=0)
 
 
-VISION_METHODS = ("ahsl", "hough", "hog-svm", "lbp-fcm")
+VISION_METHODS = ("ahsl-plus", "ahsl", "hough", "hog-svm", "lbp-fcm")
 
 
 @pytest.fixture(scope="session", params=VISION_METHODS)
 def vision_detector(request, trained, hog_svm):
     """Every vision method, each with its own name, behind ``detect(image, rng=, ignore=)``."""
-    return {"ahsl": lambda: trained, "hough": detector.HoughDetector,
-            "hog-svm": lambda: hog_svm, "lbp-fcm": detector.LbpFcmDetector}[request.param]()
+    return {"ahsl-plus": detector.load_plus, "ahsl": lambda: trained,
+            "hough": detector.HoughDetector, "hog-svm": lambda: hog_svm,
+            "lbp-fcm": detector.LbpFcmDetector}[request.param]()

@@ -1,5 +1,5 @@
-"""Every vision method (AHSL, Hough, HOG + SVM, LBP + FCM) behind one face, on drawn frames:
-each property is one test over the methods (``vision_detector``), not a copy per method."""
+"""Every vision method (ahsl-plus, AHSL, Hough, HOG + SVM, LBP + FCM) behind one face, on drawn
+frames: each property is one test over the methods (``vision_detector``), not a copy per method."""
 
 import json
 
@@ -30,7 +30,12 @@ def test_names_are_the_method_names(vision_detector, request):
 
 
 @pytest.mark.parametrize("th,lam,bright,seed", WIRE_FRAMES)
-def test_finds_a_clean_wire(vision_detector, th, lam, bright, seed):
+def test_finds_a_clean_wire(vision_detector, request, th, lam, bright, seed):
+    if _method(request) == "ahsl" and seed == 1012:
+        # the paper's line step: RANSAC with a 9 px band through the centres of a wide
+        # wire's patches takes one edge band, and θ comes out 3.6° off (what ahsl-plus's band
+        # step fixes; evaluate --oracle-patches measures the loss on data sets)
+        request.applymarker(pytest.mark.xfail(strict=True, reason="RANSAC takes one edge"))
     img, _, label = draw_frame(th, lam, rng=seed, bright=bright)
     d = vision_detector.detect(img, ignore=NO_ROBOT)
     assert d.found
@@ -124,8 +129,10 @@ def test_centres_on_the_mask_are_dropped(vision_detector, request, th, lam, brig
         ignore[max(v - 1, 0):v + 2, max(u - 1, 0):u + 2] = True
     d = vision_detector.detect(img, ignore=ignore)
     assert not _on(ignore, d.centres_uv).any()
-    if _method(request) != "lbp-fcm":  # (its centres are the cluster it picks, not all)
-        # the others are kept: what the unmasked run had off the mask
+    # the others are kept: what the unmasked run had off the mask (not for lbp-fcm, whose
+    # centres are the cluster it picks, nor ahsl-plus, whose context stage reads a patch's
+    # neighbours: a disregarded neighbour changes its score)
+    if _method(request) not in ("lbp-fcm", "ahsl-plus"):
         off = full.centres_uv[~_on(ignore, full.centres_uv)]
         assert {tuple(c) for c in d.centres_uv} == {tuple(c) for c in off}
 

@@ -1,0 +1,344 @@
+"""Per-patch features of the ``ahsl-plus`` detector, computed once per image and vectorised.
+
+Everything a patch feature needs is first computed on the whole image (a few OpenCV filters)
+and then read at the grid of m × m patches at stride s (m = 12, s = 9: 26 × 35 patches on a
+320 × 240 frame).  Box means over patches come from *block images*: the image averaged over
+3 × 3 blocks (``cv2.resize`` with ``INTER_AREA``), in which a 12 × 12 patch at stride 9 is a
+4 × 4 block window at stride 3 (exact, since 12 and 9 are multiples of 3), so every box mean
+of every map costs one small box filter.
+
+Features (``FEATURE_NAMES``), for each patch:
+
+- **intensity and contrast** (what R, U, E and the LBP histogram leave out): mean and standard
+  deviation of the grey level in the patch and in a 36 × 36 window around it, and their
+  difference;
+- **colour**: the wire is grey (low saturation), the sky blue, trees green: means of the
+  opponent channels R − G and (R + G)/2 − B and of the saturation max − min, in the patch and
+  in its window, and the patch − window differences;
+- **gradient orientation and coherence**: the structure tensor of the Sobel gradients averaged
+  over the patch and over the window (log energy, coherence, orientation as cos 2φ, sin 2φ);
+- **texture**: mean absolute high-pass (grey − Gaussian blur σ = 1), the stranded wire's
+  signature;
+- **bar (ridge / valley) response**: the scale-normalised Hessian of the half-resolution grey
+  image at σ = 2, 3.5 and 5 half-res pixels (wires 12 to 37 px wide), read at the patch
+  centre: the signed principal curvature across the bar, the one along it, and the ridge
+  orientation at the strongest scale (and its agreement with the structure tensor's);
+- **position**: the patch centre's (u, v) scaled to [0, 1].
+
+:func:`context_features` adds the second stage's context from neighbouring patches' first
+stage scores (on the grid): local means and maxima, and the scores of the patches along and
+across the patch's ridge orientation (a wire is a long straight band).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+__all__ = ["FEATURE_NAMES", "CONTEXT_NAMES", "grid_shape", "image_features",
+           "context_features", "grid_centres_uv"]
+
+M = 12
+S = 9
+BLOCK = 3
+HESS_SIGMAS = (2.0, 3.5, 5.0)  # at half resolution
+
+FEATURE_NAMES = (
+    "mean_i", "std_i", "mean_o1", "mean_o2", "mean_sat", "log_energy", "coherence",
+    "cos2phi", "sin2phi", "log_texture",
+    "win_mean_i", "win_std_i", "win_o1", "win_o2", "win_sat", "win_log_energy",
+    "win_coherence",
+    "d_mean_i", "d_std_i", "d_o1", "d_o2", "d_sat",
+    "h1_s1", "h2_s1", "h1_s2", "h2_s2", "h1_s3", "h2_s3", "h_best", "h_cos2", "h_sin2",
+    "h_agree",
+    "pos_u", "pos_v",
+    "log_band1", "log_band2", "band_ratio", "win_log_band2",
+    *(f"lbp{k}" for k in range(10)),
+    "rel_band1", "rel_band2", "rel_mean_i", "rel_std_i",
+)  # fmt: skip
+
+CONTEXT_NAMES = (
+    "z", "z_mean3", "z_max3", "z_mean5", "z_along_mean", "z_along_min", "z_along_far",
+    "z_along_farther", "z_across1_mean", "z_across1_min", "z_across2_mean", "z_across2_max",
+    "z_across3_mean", "along_agree",
+    *(f"{c}_{k}" for c in ("i", "o2", "sat")
+      for k in ("across1_min", "across1_max", "across2_min", "across2_max", "along1")),
+)  # fmt: skip
+CONTEXT_VALUES = ("mean_i", "mean_o2", "mean_sat")  # the stage-1 features read across
+
+
+def grid_shape(h: int, w: int, m: int = M, s: int = S) -> tuple[int, int]:
+    """(rows, cols) of the patch grid."""
+    return (h - m) // s + 1, (w - m) // s + 1
+
+
+@functools.lru_cache(maxsize=8)
+def grid_centres_uv(h: int, w: int, m: int = M, s: int = S) -> np.ndarray:
+    """(N, 2) patch centres (u, v), row-major over the grid (as ``detector.grid_boxes``)."""
+    gr, gc = grid_shape(h, w, m, s)
+    rr, cc = np.meshgrid(np.arange(gr) * s, np.arange(gc) * s, indexing="ij")
+    out = np.stack([cc.ravel(), rr.ravel()], axis=1).astype(np.float64) + (m - 1) / 2.0
+    out.setflags(write=False)
+    return out
+
+
+def _integral(block: np.ndarray) -> np.ndarray:
+    """Summed-area table (bh + 1, bw + 1, C) float64 of a (bh, bw, C) float32 block image."""
+    bh, bw, nc = block.shape
+    parts = [cv2.integral(np.ascontiguousarray(block[..., k:k + 4]), sdepth=cv2.CV_64F)
+             for k in range(0, nc, 4)]
+    parts = [q[..., None] if q.ndim == 2 else q for q in parts]
+    return np.concatenate(parts, axis=2)
+
+
+def _box_means(cs: np.ndarray, k: int, step: int, off: int, gr: int, gc: int):
+    """Means over k × k block windows starting at block (off + step·i, off + step·j), from the
+    summed-area table ``cs`` of the block image; windows partly outside the image are
+    averaged over their inside part."""
+    bh, bw = cs.shape[0] - 1, cs.shape[1] - 1
+    r0 = off + step * np.arange(gr)
+    c0 = off + step * np.arange(gc)
+    r1, c1 = np.clip(r0 + k, 0, bh), np.clip(c0 + k, 0, bw)
+    r0, c0 = np.clip(r0, 0, bh), np.clip(c0, 0, bw)
+    a, b = cs[r1], cs[r0]
+    s = a[:, c1] - b[:, c1] - a[:, c0] + b[:, c0]
+    n = ((r1 - r0)[:, None] * (c1 - c0)[None, :])[..., None]
+    return s / np.maximum(n, 1)
+
+
+@functools.lru_cache(maxsize=8)
+def _block_index(h: int, w: int) -> tuple[np.ndarray, int, int]:
+    """Flat 3 × 3 block index of every pixel of the cropped image (bh·bw blocks)."""
+    bh, bw = h // BLOCK, w // BLOCK
+    rr = np.arange(bh * BLOCK) // BLOCK
+    cc = np.arange(bw * BLOCK) // BLOCK
+    idx = (rr[:, None] * bw + cc[None, :]).astype(np.int64)
+    return idx, bh, bw
+
+
+@functools.lru_cache(maxsize=8)
+def _centre_sampling(h: int, w: int):
+    """Bilinear sampling of a half-resolution map at the patch centres: (idx (4, N), wts)."""
+    cen = grid_centres_uv(h, w)
+    hh, hw = h // 2, w // 2
+    x = (cen[:, 0] + 0.5) / 2.0 - 0.5
+    y = (cen[:, 1] + 0.5) / 2.0 - 0.5
+    x0 = np.clip(np.floor(x).astype(int), 0, hw - 2)
+    y0 = np.clip(np.floor(y).astype(int), 0, hh - 2)
+    fx, fy = x - x0, y - y0
+    idx = np.stack([y0 * hw + x0, y0 * hw + x0 + 1, (y0 + 1) * hw + x0, (y0 + 1) * hw + x0 + 1])
+    wts = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy])
+    return idx, wts
+
+
+def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
+    """(features (N, len(FEATURE_NAMES)) float32 of the grid patches, extras) of one frame.
+
+    ``image``: (H, W, 3) RGB or (H, W) grey uint8 (grey: the colour features are 0); H and W
+    multiples of 3 are exact, others are cropped to the grid's extent for the block means.
+    ``extras``: ``ridge_dir`` (N, 2) unit (du, dv) along each patch's ridge (for the
+    context stage) and ``gray`` (H, W) uint8.
+    """
+    img = np.asarray(image)
+    if img.ndim == 3 and img.shape[2] == 4:
+        img = img[..., :3]
+    h, w = img.shape[:2]
+    gr, gc = grid_shape(h, w)
+    if img.ndim == 3:
+        gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
+        r, g, b = cv2.split(img.astype(np.float32))
+        o1 = r - g
+        o2 = 0.5 * (r + g) - b
+        sat = cv2.max(cv2.max(r, g), b) - cv2.min(cv2.min(r, g), b)
+    else:
+        gray = img
+        o1 = o2 = sat = np.zeros((h, w), np.float32)
+    gf = gray.astype(np.float32)
+    gx = cv2.Sobel(gf, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+    gy = cv2.Sobel(gf, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+    hp = cv2.absdiff(gf, cv2.GaussianBlur(gf, (0, 0), 1.0))
+    g07 = cv2.GaussianBlur(gf, (0, 0), 0.7)
+    g15 = cv2.GaussianBlur(gf, (0, 0), 1.5)
+    g30 = cv2.GaussianBlur(gf, (0, 0), 3.0)
+    band1 = cv2.absdiff(g07, g15)  # fine band: strands and sensor noise
+    band2 = cv2.absdiff(g15, g30)  # mid band: strands, edges; little noise
+    codes = _lbp8(gray)
+    bh, bw = (h // BLOCK), (w // BLOCK)
+    hc, wc = bh * BLOCK, bw * BLOCK
+    bidx, _, _ = _block_index(h, w)
+    lbp_hist = np.bincount((bidx * 10 + codes[:hc, :wc]).ravel(), minlength=bh * bw * 10)
+    lbp_hist = lbp_hist.reshape(bh, bw, 10).astype(np.float32) / (BLOCK * BLOCK)
+    block = np.dstack([
+        cv2.resize(np.ascontiguousarray(x[:hc, :wc]), (bw, bh), interpolation=cv2.INTER_AREA)
+        for x in (gf, gf * gf, o1, o2, sat, gx * gx, gy * gy, gx * gy, hp, band1, band2)
+    ] + [lbp_hist])
+    kb, sb = M // BLOCK, S // BLOCK
+    cs = _integral(block)
+    P = _box_means(cs, kb, sb, 0, gr, gc).reshape(gr * gc, -1)
+    # context window: 36 x 36 centred on the patch (blocks -4 .. +8 around the patch's first)
+    C = _box_means(cs, 3 * kb, sb, -kb, gr, gc).reshape(gr * gc, -1)
+
+    def stats(X):
+        mean_i = X[:, 0]
+        std_i = np.sqrt(np.maximum(X[:, 1] - mean_i * mean_i, 0.0))
+        jxx, jyy, jxy = X[:, 5], X[:, 6], X[:, 7]
+        tr = jxx + jyy
+        coh = np.sqrt((jxx - jyy) ** 2 + 4 * jxy * jxy) / (tr + 1.0)
+        phi2 = np.arctan2(2 * jxy, jxx - jyy)  # 2 x gradient orientation
+        return mean_i, std_i, X[:, 2], X[:, 3], X[:, 4], np.log1p(tr), coh, phi2, X[:, 8]
+
+    pm, ps, po1, po2, psat, pe, pcoh, pphi2, ptex = stats(P)
+    # frame statistics over the patches: noise floor of the texture bands (their lower
+    # quartile: smooth sky and surfaces) and the grey level's median and spread
+    nb1 = float(np.percentile(P[:, 9], 25))
+    nb2 = float(np.percentile(P[:, 10], 25))
+    q1, fmed, q3 = np.percentile(pm, [25, 50, 75])
+    fiqr = float(q3 - q1)
+    cm, cs, co1, co2, csat, ce, ccoh, _, _ = stats(C)
+    # Hessian ridge response on the half-resolution grey image
+    half = cv2.resize(gf, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
+    idx, wts = _centre_sampling(h, w)
+    hfeat, best_val, best_ang = [], None, None
+    for sg in HESS_SIGMAS:
+        bl = cv2.GaussianBlur(half, (0, 0), sg)
+        hxx = cv2.Sobel(bl, cv2.CV_32F, 2, 0, ksize=3).ravel()
+        hyy = cv2.Sobel(bl, cv2.CV_32F, 0, 2, ksize=3).ravel()
+        hxy = cv2.Sobel(bl, cv2.CV_32F, 1, 1, ksize=3).ravel() * 0.25
+        a = (hxx[idx] * wts).sum(0)
+        c = (hyy[idx] * wts).sum(0)
+        bxy = (hxy[idx] * wts).sum(0)
+        tr, det_root = a + c, np.sqrt(((a - c) * 0.5) ** 2 + bxy * bxy)
+        l1, l2 = tr * 0.5 + det_root, tr * 0.5 - det_root
+        big = np.where(np.abs(l1) >= np.abs(l2), l1, l2)
+        small = np.where(np.abs(l1) >= np.abs(l2), l2, l1)
+        nrm = sg * sg / 255.0
+        hfeat += [big * nrm, np.abs(small) * nrm]
+        ang = 0.5 * np.arctan2(2 * bxy, a - c)  # direction of the l1 eigenvector (across)
+        ang = np.where(np.abs(l1) >= np.abs(l2), ang, ang + 0.5 * np.pi)
+        val = np.abs(big) * nrm
+        if best_val is None:
+            best_val, best_ang = val, ang
+        else:
+            take = val > best_val
+            best_val = np.where(take, val, best_val)
+            best_ang = np.where(take, ang, best_ang)
+    # the across-bar direction best_ang; the gradient orientation of the structure tensor is
+    # also across the bar: agreement = cos 2(phi - ang)
+    agree = np.cos(pphi2 - 2 * best_ang)
+    cen = grid_centres_uv(h, w)
+    feats = np.column_stack([
+        pm / 255.0, ps / 64.0, po1 / 255.0, po2 / 255.0, psat / 255.0, pe / 8.0, pcoh,
+        np.cos(pphi2), np.sin(pphi2), np.log1p(ptex) / 3.0,
+        cm / 255.0, cs / 64.0, co1 / 255.0, co2 / 255.0, csat / 255.0, ce / 8.0, ccoh,
+        (pm - cm) / 64.0, (ps - cs) / 64.0, (po1 - co1) / 64.0, (po2 - co2) / 64.0,
+        (psat - csat) / 64.0,
+        *hfeat, best_val, np.cos(2 * best_ang), np.sin(2 * best_ang), agree,
+        cen[:, 0] / w, cen[:, 1] / h,
+        np.log1p(P[:, 9]) / 3.0, np.log1p(P[:, 10]) / 3.0,
+        np.log((P[:, 10] + 0.5) / (P[:, 9] + 0.5)), np.log1p(C[:, 10]) / 3.0,
+        *(P[:, 11 + k] for k in range(10)),
+        # relative to the frame: the sensor noise, exposure and contrast vary per frame
+        np.log((P[:, 9] + 0.1) / (nb1 + 0.1)), np.log((P[:, 10] + 0.1) / (nb2 + 0.1)),
+        (pm - fmed) / (fiqr + 8.0), ps / (fiqr + 8.0),
+    ]).astype(np.float32)
+    along = np.column_stack([-np.sin(best_ang), np.cos(best_ang)])  # ridge direction (du, dv)
+    return feats, {"ridge_dir": along, "gray": gray}
+
+
+@functools.lru_cache(maxsize=2)
+def _lbp8_lut() -> np.ndarray:
+    """8-bit neighbour pattern -> rotation-invariant uniform code 0..9 (9: non-uniform)."""
+    codes = np.arange(256)
+    b = (codes[:, None] >> np.arange(8)) & 1
+    trans = (b != np.roll(b, 1, axis=1)).sum(axis=1)
+    return np.where(trans <= 2, b.sum(axis=1), 9).astype(np.uint8)
+
+
+def _lbp8(gray: np.ndarray) -> np.ndarray:
+    """Rotation-invariant uniform LBP with the 8 neighbours of the 3 × 3 square (no
+    interpolation; border pixels compare with the replicated border)."""
+    p = cv2.copyMakeBorder(gray, 1, 1, 1, 1, cv2.BORDER_REPLICATE)
+    h, w = gray.shape
+    c = p[1:h + 1, 1:w + 1]
+    code = np.zeros((h, w), np.uint8)
+    for k, (dy, dx) in enumerate(((0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0),
+                                  (1, 1))):
+        code |= (p[1 + dy:h + 1 + dy, 1 + dx:w + 1 + dx] >= c).astype(np.uint8) << k
+    return _lbp8_lut()[code]
+
+
+def _grid_sample(z: np.ndarray, r: np.ndarray, c: np.ndarray, fill: float) -> np.ndarray:
+    """z (gr, gc) sampled at fractional grid positions (nearest), ``fill`` outside."""
+    gr, gc = z.shape
+    ri, ci = np.rint(r).astype(int), np.rint(c).astype(int)
+    ok = (ri >= 0) & (ri < gr) & (ci >= 0) & (ci < gc)
+    out = np.full(r.shape, fill, dtype=np.float64)
+    out[ok] = z[ri[ok], ci[ok]]
+    return out
+
+
+def context_features(z: np.ndarray, ridge_dir: np.ndarray, grid: tuple[int, int],
+                     valid: np.ndarray | None = None, fill: float = -4.0,
+                     values: np.ndarray | None = None) -> np.ndarray:
+    """Second-stage context (N, len(CONTEXT_NAMES)) from first-stage logits ``z`` (N,).
+
+    ``ridge_dir`` (N, 2): each patch's ridge direction (du, dv); ``valid`` (N,) bool: patches
+    that count (e.g. off the ignore mask; others read as ``fill``).  Along the ridge, the
+    neighbours at ±1, ±2 grid steps (z_along_mean, z_along_min of the nearer pair's best
+    side...), ±3..4 steps (z_along_far), across at ±2 (z_across); along_agree: the mean
+    |cos| between the patch's ridge and its ±1-step along-neighbours' ridges.
+    """
+    gr, gc = grid
+    zz = np.where(valid, z, fill) if valid is not None else z
+    Z = zz.reshape(gr, gc).astype(np.float32)
+    mean3 = cv2.blur(Z, (3, 3), borderType=cv2.BORDER_REPLICATE).ravel()
+    max3 = cv2.dilate(Z, np.ones((3, 3), np.uint8)).ravel()
+    mean5 = cv2.blur(Z, (5, 5), borderType=cv2.BORDER_REPLICATE).ravel()
+    rr, cc = np.divmod(np.arange(gr * gc), gc)
+    du, dv = ridge_dir[:, 0], ridge_dir[:, 1]
+    def at(k_along, k_across=0.0):
+        return _grid_sample(Z, rr + k_along * dv + k_across * du,
+                            cc + k_along * du - k_across * dv, fill)
+    a1p, a1m, a2p, a2m = at(1), at(-1), at(2), at(-2)
+    far = 0.25 * (at(3) + at(-3) + at(4) + at(-4))
+    farther = 0.25 * (at(5) + at(-5) + at(6) + at(-6))
+    along_mean = 0.25 * (a1p + a1m + a2p + a2m)
+    # the weaker side: a band's end has support on one side only, clutter on neither
+    along_min = np.minimum(0.5 * (a1p + a2p), 0.5 * (a1m + a2m))
+    c1p, c1m = at(0, 1), at(0, -1)
+    c2p, c2m = at(0, 2), at(0, -2)
+    c3 = 0.5 * (at(0, 3) + at(0, -3))
+    D = ridge_dir.reshape(gr, gc, 2)
+    def dir_at(k):
+        ri = np.clip(np.rint(rr + k * dv).astype(int), 0, gr - 1)
+        ci = np.clip(np.rint(cc + k * du).astype(int), 0, gc - 1)
+        return D[ri, ci]
+    agree = 0.5 * (np.abs((dir_at(1) * ridge_dir).sum(1)) + np.abs((dir_at(-1) * ridge_dir).sum(1)))
+    cols = [
+        zz, mean3, max3, mean5, along_mean, along_min, far, farther,
+        0.5 * (c1p + c1m), np.minimum(c1p, c1m), 0.5 * (c2p + c2m), np.maximum(c2p, c2m), c3,
+        agree,
+    ]
+    if values is not None:
+        # a wire patch differs from the patches on *both* sides across the bar (at a wire's
+        # half width and beyond) and matches its neighbours along it; a patch on the edge of a
+        # box matches one side
+        for j in range(values.shape[1]):
+            V = values[:, j].reshape(gr, gc).astype(np.float64)
+            v = V.ravel()
+            def vat(k_along, k_across=0.0, V=V):
+                return _grid_sample(V, rr + k_along * dv + k_across * du,
+                                    cc + k_along * du - k_across * dv, np.nan)
+            out = []
+            for k in (1, 2):
+                dp = np.abs(v - vat(0, k))
+                dm = np.abs(v - vat(0, -k))
+                dp = np.where(np.isnan(dp), dm, dp)
+                dm = np.where(np.isnan(dm), dp, dm)
+                out += [np.nan_to_num(np.minimum(dp, dm)), np.nan_to_num(np.maximum(dp, dm))]
+            a1, a2 = np.abs(v - vat(1)), np.abs(v - vat(-1))
+            al = np.where(np.isnan(a1), a2, np.where(np.isnan(a2), a1, 0.5 * (a1 + a2)))
+            cols += out + [np.nan_to_num(al)]
+    return np.column_stack(cols).astype(np.float32)

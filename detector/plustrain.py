@@ -1,0 +1,359 @@
+"""Training ``ahsl-plus`` (:class:`detector.plus.AhslPlus`) from the project's training samples.
+
+``samples``: an iterable of ``(image, pool boxes, pool labels, truth)`` per frame, as
+``controller.training.training_samples`` makes them: the pool is the frame's random patches
+plus the detector's own grid, labelled +1 (wire), −1 (background) or 0 (ambiguous: partly
+wire) from the frame's mask; ``truth`` holds ``has_wire, theta_deg, lambda_px``.  The grid
+patches of the pool are used (the detector scores the grid; its context stage needs the
+whole grid); the random ones are not.
+
+Steps (all randomness from the passed-in ``numpy.random.Generator``):
+
+1. features of every frame's grid (:func:`detector.plusfeat.image_features`), labels from
+   the pool (ambiguous patches count as background by default: the line step wants the
+   patches *inside* the wire), patches on the ``ignore`` mask left out;
+2. patch MLPs with auto-context, ``rounds`` rounds: each round after the first sees the
+   previous round's scores of the neighbouring patches; those scores come from models that
+   did not see the frame (``folds``-fold cross-fitting by frame), so the next round learns
+   from scores as they will be at detection time; the last round is cross-fitted too, which
+   gives every training frame patch scores from a model that did not see it;
+3. band hypotheses on every training frame from those scores, each labelled correct or
+   not (CONVENTIONS §1 tolerances), and a logistic model on their evidence
+   (:func:`detector.plus.hypothesis_features`); its threshold (``min_score``) is chosen to
+   maximise the frame accuracy on the training frames with cross-fitted scores.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import warnings
+from collections.abc import Iterable
+
+import numpy as np
+from sklearn.ensemble import HistGradientBoostingClassifier
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.linear_model import LogisticRegression
+from sklearn.neural_network import MLPClassifier
+from sklearn.preprocessing import StandardScaler
+
+from ._validate import DetectorError, as_gray_uint8
+from .band import BandParams, band_hypotheses
+from .line import theta_lambda_from_line
+from .patches import points_on_mask
+from .plus import (
+    AhslPlus,
+    LogisticArrays,
+    MLPArrays,
+    PlusParams,
+    TreeEnsembleArrays,
+    hypothesis_features,
+)
+from .plusfeat import (
+    CONTEXT_VALUES,
+    FEATURE_NAMES,
+    M,
+    S,
+    context_features,
+    grid_centres_uv,
+    grid_shape,
+    image_features,
+)
+
+__all__ = ["train_plus", "prepare_frames", "hypothesis_table", "fit_frame_decision"]
+
+THETA_TOL, LAMBDA_TOL = 3.0, 5.0
+
+
+def _grid_labels(boxes: np.ndarray, labels: np.ndarray, h: int, w: int) -> np.ndarray:
+    """Labels (N,) of the grid patches from a pool (the grid's boxes must be in the pool;
+    a grid patch missing from it is 0)."""
+    gr, gc = grid_shape(h, w)
+    b = np.asarray(boxes).astype(np.int64)
+    lab = np.asarray(labels).reshape(-1)
+    on = (b[:, 0] % S == 0) & (b[:, 1] % S == 0) & (b[:, 0] // S < gr) & (b[:, 1] // S < gc)
+    out = np.zeros(gr * gc, dtype=np.int8)
+    out[(b[on, 0] // S) * gc + b[on, 1] // S] = lab[on]
+    return out
+
+
+def prepare_frames(samples: Iterable, ignore=None):
+    """(features (F, N, d) float32, ridge directions (F, N, 2), grid labels (F, N) int8,
+    truths, images) of the training samples."""
+    X, R, L, T, imgs = [], [], [], [], []
+    for k, sample in enumerate(samples):
+        if not isinstance(sample, tuple | list) or len(sample) != 4:
+            raise DetectorError(f"sample {k} must be (image, boxes, labels, truth)")
+        image, boxes, labels, truth = sample
+        img = np.asarray(image)
+        if img.dtype != np.uint8 or not (img.ndim == 3 and img.shape[2] == 3):
+            img = as_gray_uint8(img, name=f"sample {k} image", min_side=M)
+        h, w = img.shape[:2]
+        if ignore is not None and np.asarray(ignore).shape != (h, w):
+            raise DetectorError(f"ignore mask {np.asarray(ignore).shape} is not the frames' "
+                                f"{(h, w)}")
+        f, ex = image_features(img)
+        X.append(f)
+        R.append(ex["ridge_dir"].astype(np.float32))
+        L.append(_grid_labels(boxes, labels, h, w))
+        T.append({k2: float(truth[k2]) for k2 in ("has_wire", "theta_deg", "lambda_px")})
+        imgs.append(img)
+    if not X:
+        raise DetectorError("no training samples")
+    return np.stack(X), np.stack(R), np.stack(L), T, imgs
+
+
+def _fit_mlp(X, y, hidden, max_iter, seed):
+
+    if np.unique(y).size < 2:
+        raise DetectorError("training needs both wire and background patches")
+    sc = StandardScaler().fit(X)
+    sc.scale_ = np.where(sc.scale_ > 0, sc.scale_, 1.0)
+    mlp = MLPClassifier(tuple(hidden), max_iter=max_iter, early_stopping=True,
+                        random_state=int(seed), batch_size=512)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        mlp.fit(sc.transform(X), y)
+    return MLPArrays.from_sklearn(sc, mlp), mlp, sc
+
+
+def _correct(tl, truth) -> bool:
+    if not truth["has_wire"] or tl is None:
+        return False
+    dth = abs(tl[0] - truth["theta_deg"])
+    dth = min(dth, 180.0 - dth)
+    return dth <= THETA_TOL and abs(tl[1] - truth["lambda_px"]) <= LAMBDA_TOL
+
+
+def hypothesis_table(p: np.ndarray, valid: np.ndarray, image: np.ndarray, truth, params,
+                     ignore=None, rng=None):
+    """(evidence (K, d), correct (K,) bool) of a frame's band hypotheses from its scores."""
+    h, w = image.shape[:2]
+    cen = grid_centres_uv(h, w)
+    pos = (p > params.patch_threshold) & valid
+    bp = params.band_params()
+    hyps = band_hypotheses(cen[pos], (h, w), weights=p[pos], gray=image, ignore=ignore,
+                           params=bp, rng=rng, n_refine=params.n_refine)
+    hyps = hyps[: max(1, params.n_refine)]
+    F = hypothesis_features(hyps, int(pos.sum()), float(p[valid].sum()), (h, w))
+    ok = np.array([_correct(theta_lambda_from_line(hh.point, hh.direction, (h, w),
+                                                   params.max_abs_theta_deg), truth)
+                   for hh in hyps], dtype=bool)
+    return F, ok
+
+
+def _choose_threshold(scores_per_frame, ok_per_frame, has_wire):
+    """The min_score that maximises frame accuracy (best hypothesis by score); ties: the
+    middle of the best plateau."""
+    best_s, best_ok = [], []
+    for s, ok in zip(scores_per_frame, ok_per_frame, strict=True):
+        if len(s):
+            k = int(np.argmax(s))
+            best_s.append(float(s[k]))
+            best_ok.append(bool(ok[k]))
+        else:
+            best_s.append(-np.inf)
+            best_ok.append(False)
+    best_s, best_ok = np.array(best_s), np.array(best_ok)
+    has = np.asarray(has_wire, bool)
+    finite = np.sort(best_s[np.isfinite(best_s)])
+    cands = np.concatenate([[-np.inf], (finite[:-1] + finite[1:]) / 2 if len(finite) > 1
+                            else finite, [np.inf]])
+    acc = np.array([np.mean(np.where(has, (best_s >= c) & best_ok, best_s < c))
+                    for c in cands])
+    top = np.flatnonzero(acc == acc.max())
+    c = cands[top[len(top) // 2]]
+    if not np.isfinite(c):
+        c = float(np.sign(c) * 50.0)
+    return float(c), float(acc.max())
+
+
+def _fit_trees(X, y, seed, max_iter, max_depth):
+
+    if np.unique(y).size < 2:
+        raise DetectorError("training needs both wire and background candidate patches")
+    clf = HistGradientBoostingClassifier(max_iter=max_iter, max_depth=max_depth,
+                                         learning_rate=0.1, random_state=int(seed))
+    clf.fit(X, y)
+    return TreeEnsembleArrays.from_sklearn(clf, X.shape[1]), clf
+
+
+def train_plus(samples: Iterable, *, ignore=None, rng=None, stage2: str = "trees",
+               hidden: tuple = (64, 32), folds: int = 3, max_iter: int = 60,
+               tree_iter: int = 200, tree_depth: int = 6, candidate_threshold: float = 0.05,
+               ambiguous: str = "negative", band: BandParams | None = None,
+               n_refine: int = 3, patch_threshold: float = 0.5,
+               frame_decision: str = "verifier", verifier_C: float = 1.0,
+               zero_features: tuple = (), progress: bool = False) -> AhslPlus:
+    """Train an :class:`~detector.plus.AhslPlus` detector; see the module docstring.
+
+    Parameters
+    ----------
+    samples : iterable of (image, pool boxes (K, 2) top-left (row, col), pool labels (K,) in
+        {+1, −1, 0}, truth mapping) per frame.
+    ignore : optional (H, W) bool mask of the robot's own pixels (patches there are left
+        out of training and disregarded at detection; pass the same mask to ``detect``).
+    rng : ``numpy.random.Generator`` (or a seed): folds, MLP initialisation, tree seeds.
+    stage2 : the context stage: ``"trees"`` (gradient-boosted trees on the candidate
+        patches, first-stage score above ``candidate_threshold``), ``"mlp"`` (an MLP on
+        every patch) or ``"none"``.
+    hidden : MLP hidden layer sizes.
+    folds : cross-fitting folds (by frame).
+    max_iter : MLP epochs (early stopping on a held-out 10 %).
+    tree_iter, tree_depth : boosting iterations and tree depth of the ``"trees"`` stage.
+    candidate_threshold : first-stage score a patch needs for the ``"trees"`` stage.
+    ambiguous : ``"negative"`` (partly-wire patches are background) or ``"skip"``.
+    band : :class:`~detector.band.BandParams` of the line step (default: its defaults with
+        wide bands also split into sub-band hypotheses, ``split_min_extent_px=14``).
+    n_refine : band hypotheses refined from the image and scored per frame.
+    patch_threshold : patch score above which a patch is wire.
+    frame_decision : ``"verifier"`` (logistic model on the hypotheses' evidence, threshold
+        chosen on the training frames) or ``"rule"`` (the band step's own rule).
+    verifier_C : inverse regularisation of the frame-level logistic model.
+    zero_features : patch feature names held at 0 (ablations).
+    progress : print the stages' timings.
+    """
+
+    rng = np.random.default_rng(rng)
+    if ambiguous not in ("negative", "skip"):
+        raise DetectorError("ambiguous must be 'negative' or 'skip'")
+    if stage2 not in ("trees", "mlp", "none") or frame_decision not in ("verifier", "rule"):
+        raise DetectorError("stage2 must be trees, mlp or none; frame_decision verifier or rule")
+    if folds < 2:
+        raise DetectorError("folds must be >= 2")
+    t0 = time.perf_counter()
+    X, R, L, truths, images = prepare_frames(samples, ignore)
+    unknown = [f for f in zero_features if f not in FEATURE_NAMES]
+    if unknown:
+        raise DetectorError(f"unknown feature names {unknown}")
+    if zero_features:
+        X[:, :, [FEATURE_NAMES.index(f) for f in zero_features]] = 0.0
+    nf, n, d = X.shape
+    h, w = images[0].shape[:2]
+    if any(im.shape[:2] != (h, w) for im in images):
+        raise DetectorError("all training frames must have the same size")
+    if ignore is not None:
+        ignore = np.asarray(ignore, dtype=bool)
+    valid = np.ones(n, bool) if ignore is None else \
+        ~points_on_mask(ignore, grid_centres_uv(h, w), (h, w))
+    y = (L > 0).astype(np.int8)
+    use = np.broadcast_to(valid, L.shape) & ((L != 0) if ambiguous == "skip" else True)
+    fold = rng.permutation(nf) % folds
+    gshape = grid_shape(h, w)
+    vidx = [FEATURE_NAMES.index(c) for c in CONTEXT_VALUES]
+    if progress:
+        print(f"features: {nf} frames, {time.perf_counter() - t0:.1f}s")
+
+    def fit_mlp(Xin, frames, seed):
+        m = np.asarray(frames)
+        return _fit_mlp(Xin[m][use[m]], y[m][use[m]], hidden, max_iter, seed)[0]
+
+    # stage 1: full fit and out-of-fold logits
+    seeds = rng.integers(2**31 - 1, size=folds + 1)
+    s1 = fit_mlp(X, np.ones(nf, bool), seeds[0])
+    z = np.zeros((nf, n))
+    for k in range(folds):
+        mk = fit_mlp(X, fold != k, seeds[k + 1])
+        z[fold == k] = mk.logit(X[fold == k].reshape(-1, d)).reshape(-1, n)
+    if progress:
+        print(f"stage 1: {time.perf_counter() - t0:.1f}s")
+    s2 = None
+    if stage2 != "none":
+        ctx = np.stack([context_features(z[i], R[i], gshape, valid=valid,
+                                         values=X[i][:, vidx]) for i in range(nf)])
+        X2 = np.concatenate([X, ctx], axis=2)
+        seeds = rng.integers(2**31 - 1, size=folds + 1)
+        if stage2 == "trees":
+            cand = use & (z > _logit(candidate_threshold))
+            s2 = _fit_trees(X2[cand], y[cand], seeds[0], tree_iter, tree_depth)[0]
+            z2 = np.full((nf, n), -30.0)
+            for k in range(folds):
+                tr = cand & (fold != k)[:, None]
+                # scored as at detection: every valid candidate of the held-out frames
+                te = (np.broadcast_to(valid, L.shape) & (z > _logit(candidate_threshold))
+                      & (fold == k)[:, None])
+                mk = _fit_trees(X2[tr], y[tr], seeds[k + 1], tree_iter, tree_depth)[0]
+                z2[te] = mk.logit(X2[te])
+        else:
+            s2 = fit_mlp(X2, np.ones(nf, bool), seeds[0])
+            z2 = np.zeros((nf, n))
+            for k in range(folds):
+                mk = fit_mlp(X2, fold != k, seeds[k + 1])
+                z2[fold == k] = mk.logit(X2[fold == k].reshape(-1, X2.shape[2])).reshape(-1, n)
+        z = z2
+        if progress:
+            print(f"stage 2 ({stage2}): {time.perf_counter() - t0:.1f}s")
+    p_oof = 0.5 * (1.0 + np.tanh(0.5 * z))
+    params = PlusParams(patch_threshold=float(patch_threshold),
+                        candidate_threshold=float(candidate_threshold), n_refine=int(n_refine),
+                        band=dataclasses.asdict(band or BandParams(split_min_extent_px=14.0)),
+                        min_score=None if frame_decision == "rule" else 0.0,
+                        zero_features=tuple(zero_features))
+    summary = {
+        "n_frames": int(nf), "n_patches": int(use.sum()), "wire_share": float(y[use].mean()),
+        "stage2": stage2, "hidden": list(hidden), "folds": int(folds),
+        "ambiguous": ambiguous, "frame_decision": frame_decision,
+    }
+    pv = p_oof[np.broadcast_to(valid, L.shape)] > patch_threshold
+    yv = y[np.broadcast_to(valid, L.shape)] > 0
+    summary.update(crossfit_patch_tpr=float((pv & yv).sum() / max(1, yv.sum())),
+                   crossfit_patch_precision=float((pv & yv).sum() / max(1, pv.sum())))
+    det = AhslPlus(s1, s2, None, dataclasses.replace(params, min_score=None), summary)
+    if frame_decision == "verifier":
+        det = fit_frame_decision(det, p_oof, images, truths, valid, ignore, rng,
+                                 folds=folds, verifier_C=verifier_C, fold=fold)
+        if progress:
+            print(f"hypotheses: {time.perf_counter() - t0:.1f}s")
+    det.training["seconds"] = round(time.perf_counter() - t0, 1)
+    det._oof = (p_oof, valid)  # kept in memory for research (not saved)
+    if progress:
+        print(f"done: {det.training}")
+    return det
+
+
+def fit_frame_decision(det: AhslPlus, p_oof, images, truths, valid, ignore, rng, *,
+                       folds: int = 3, verifier_C: float = 1.0, fold=None) -> AhslPlus:
+    """Fit the frame-level logistic model and its threshold from cross-fitted patch scores
+    ``p_oof`` (F, N) of the training frames; returns a detector with them."""
+
+    rng = np.random.default_rng(rng)
+    nf = len(images)
+    fold = rng.permutation(nf) % folds if fold is None else fold
+    params = det.params
+    tables = [hypothesis_table(p_oof[i], valid, images[i], truths[i], params, ignore,
+                               rng=int(rng.integers(2**31 - 1))) for i in range(nf)]
+    F = np.concatenate([t[0] for t in tables])
+    ok = np.concatenate([t[1] for t in tables])
+    if len(F) == 0 or np.unique(ok).size < 2:
+        raise DetectorError("the training frames give no usable line hypotheses")
+    owner = np.concatenate([np.full(len(t[0]), i) for i, t in enumerate(tables)])
+
+    def fit_ver(rows):
+        sc = StandardScaler().fit(F[rows])
+        sc.scale_ = np.where(sc.scale_ > 0, sc.scale_, 1.0)
+        lr = LogisticRegression(C=verifier_C, max_iter=2000).fit(sc.transform(F[rows]),
+                                                                 ok[rows])
+        return LogisticArrays(sc.mean_.copy(), sc.scale_.copy(), lr.coef_[0].copy(),
+                              float(lr.intercept_[0]))
+
+    ver = fit_ver(np.ones(len(F), bool))
+    s_oof = np.zeros(len(F))
+    for k in range(folds):
+        rows = fold[owner] != k
+        if rows.all() or not rows.any():
+            continue
+        s_oof[~rows] = fit_ver(rows).logit(F[~rows])
+    thr, acc = _choose_threshold([s_oof[owner == i] for i in range(nf)],
+                                 [ok[owner == i] for i in range(nf)],
+                                 [t["has_wire"] for t in truths])
+    training = dict(det.training)
+    training.update(n_hypotheses=int(len(F)), hypothesis_correct_share=float(ok.mean()),
+                    train_frame_accuracy_crossfit=acc, min_score=thr)
+    return AhslPlus(det.stage1, det.stage2, ver, dataclasses.replace(params, min_score=thr),
+                    training)
+
+
+def _logit(q: float) -> float:
+    q = min(max(float(q), 1e-9), 1 - 1e-9)
+    return math.log(q / (1 - q))
