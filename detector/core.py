@@ -230,6 +230,25 @@ class Detector:
         ignore = resolve_ignore(ignore, shape)
         return self.detection_from_decisions(boxes, dec, shape, c, rng=rng, ignore=ignore)
 
+    @property
+    def patch_size(self) -> int:
+        """The side m (px) of the grid's patches."""
+        return int(self.params.m)
+
+    def grid_boxes(self, shape) -> np.ndarray:
+        """(N, 2) top-left (row, col) of the grid patches of an image of ``shape``."""
+        return grid_boxes(*shape[:2], self.params.m)
+
+    def detection_from_patch_labels(self, image, positive, *, rng=None, ignore=None):
+        """The line step on given grid labels (``positive`` (N,) bool in :meth:`grid_boxes`
+        order) instead of the SVM's: with labels from the wire mask, the line step's ceiling
+        (``evaluate --oracle-patches``)."""
+        shape = np.asarray(image).shape[:2]
+        boxes = self.grid_boxes(shape)
+        dec = np.where(_labels(positive, len(boxes)), 1.0, -1.0)
+        return self.detection_from_decisions(boxes, dec, shape, rng=rng,
+                                             ignore=resolve_ignore(ignore, shape))
+
     def detection_from_decisions(self, boxes, dec, shape, c=float("nan"), *, rng=None,
                                  ignore=None):
         """Positive patches → RANSAC line → Detection (the thresholds applied)."""
@@ -256,6 +275,13 @@ class Detector:
     def to_sklearn(self):
         """An sklearn ``SVC`` equivalent to this model's decision (takes scaled features)."""
         return self.decision.to_sklearn(self.params.C, self.params.class_weight_pos)
+
+
+def _labels(positive, n: int) -> np.ndarray:
+    positive = np.asarray(positive, dtype=bool).reshape(-1)
+    if positive.shape != (n,):
+        raise DetectorError(f"{positive.size} patch labels for a grid of {n} patches")
+    return positive
 
 
 def load(path=None) -> Detector:

@@ -79,6 +79,21 @@ def outcome(found: bool, theta_deg: float, lambda_px: float, label: Mapping) -> 
     return "false alarm"
 
 
+def wire_pixels(mask: np.ndarray, boxes: np.ndarray, m: int) -> np.ndarray:
+    """(N,) the number of wire pixels (``mask`` nonzero) in each m x m patch of ``boxes``
+    (top-left (row, col))."""
+    wire = (np.asarray(mask) > 0).astype(np.int32)
+    ii = np.pad(wire.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
+    r, c = np.asarray(boxes)[:, 0], np.asarray(boxes)[:, 1]
+    return ii[r + m, c + m] - ii[r, c + m] - ii[r + m, c] + ii[r, c]
+
+
+def oracle_patch_labels(mask: np.ndarray, boxes: np.ndarray, m: int) -> np.ndarray:
+    """(N,) bool: a perfect patch classifier's answers, from the wire mask: a patch is wire
+    when at least half its pixels are wire (the rule of the patch-level figures)."""
+    return wire_pixels(mask, boxes, m) * 2 >= m * m
+
+
 def patch_counts(det, mask: np.ndarray) -> tuple[int, int, int, int] | None:
     """(true positives, false negatives, false positives, true negatives) of a patch method's
     grid decisions on one frame against its wire ``mask`` ((H, W), nonzero on wire pixels): a
@@ -88,10 +103,7 @@ def patch_counts(det, mask: np.ndarray) -> tuple[int, int, int, int] | None:
     boxes, positive, m = det.patch_boxes, det.patch_positive, det.patch_size
     if boxes is None or positive is None or not m:
         return None
-    wire = (np.asarray(mask) > 0).astype(np.int32)
-    ii = np.pad(wire.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
-    r, c = boxes[:, 0], boxes[:, 1]
-    inside = ii[r + m, c + m] - ii[r, c + m] - ii[r + m, c] + ii[r, c]
+    inside = wire_pixels(mask, boxes, m)
     counted = det.patch_counted if det.patch_counted is not None else np.ones(len(boxes), bool)
     pos = (inside * 2 >= m * m) & counted
     neg = (inside == 0) & counted

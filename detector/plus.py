@@ -416,6 +416,11 @@ class AhslPlus:
         F = hypothesis_features(hyps, int(pos.sum()), float(p[valid].sum()), (h, w))
         return hyps, F, pos
 
+    @property
+    def patch_size(self) -> int:
+        """The side m (px) of the grid's patches."""
+        return int(M)
+
     def grid_boxes(self, shape) -> np.ndarray:
         """(N, 2) top-left (row, col) of the grid patches of an image of ``shape``, in the
         order of the scores (the same grid as AHSL's: m = 12, stride 9)."""

@@ -150,7 +150,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.gallery and not str(args.gallery).lower().endswith(".png"):
         raise UsageError(f"--gallery {args.gallery}: give a path ending in .png")
     res = evaluate_dataset(args.method, args.data, args.model, args.limit,
-                           progress=not args.quiet, gallery_png=args.gallery)
+                           progress=not args.quiet, gallery_png=args.gallery,
+                           oracle_patches=args.oracle_patches)
     print(format_evaluation(res))
     if args.gallery:
         print(f"  the worst frames: {res['gallery']}")
@@ -316,6 +317,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
                    help=f"detection method (default {DEFAULT_METHOD})")
     e.add_argument("--limit", type=_positive_int, default=None, help="first N frames only")
+    e.add_argument("--oracle-patches", action="store_true",
+                   help="patch methods: label the grid patches from the wire mask (a perfect "
+                        "classifier) and score the method's own line step on them: its ceiling")
     e.add_argument("--gallery", metavar="PNG", default=None,
                    help="draw the worst frames (true and detected lines, positive patches, "
                         "inliers, why each is wrong) into this PNG")

@@ -10,11 +10,12 @@ import numpy as np
 from tqdm import tqdm
 
 import detector
+from detector.metrics import oracle_patch_labels
 from sim.contact import contact_sheet, draw_line
 from sim.dataset import open_dataset
 
 from .errors import UsageError
-from .methods import frame_inputs, make_detector
+from .methods import PATCH_METHODS, frame_inputs, make_detector
 
 __all__ = ["evaluate_dataset", "format_evaluation", "read_image", "detect_images",
            "worst_frames", "gallery"]
@@ -25,23 +26,48 @@ _OUTCOME_RANK = {"false alarm": 0, "miss": 1, "wrong line": 2, "correct": 3}
 
 def evaluate_dataset(method: str, data: str | Path, model: str | None = None,
                      limit: int | None = None, progress: bool = True,
-                     gallery_png: str | Path | None = None) -> dict:
+                     gallery_png: str | Path | None = None, oracle_patches: bool = False
+                     ) -> dict:
     """Accuracy (docs/CONVENTIONS.md §1) of ``method`` on the first ``limit`` frames of data set
     ``data`` (all by default): the figures of :func:`detector.evaluate`, with the set; and,
-    with ``gallery_png``, the worst frames drawn into that PNG (:func:`gallery`)."""
+    with ``gallery_png``, the worst frames drawn into that PNG (:func:`gallery`).
+
+    ``oracle_patches`` (patch methods only): the method's classifier is replaced by a perfect
+    one, its grid patches labelled from the wire mask (wire when at least half the patch's
+    pixels are wire), and those labels go through the method's own line step and frame
+    decision: the accuracy is the line step's ceiling.
+    """
+    if oracle_patches and method not in PATCH_METHODS:
+        raise UsageError(f"--oracle-patches replaces a patch classifier by the mask's labels: "
+                         f"use it with {', '.join(PATCH_METHODS)}, not {method}")
     ds = open_dataset(data)
     det = make_detector(method, model, ds)
     n = min(len(ds), limit) if limit else len(ds)
     frames = tqdm(frame_inputs(method, ds, n, masks=method != "rangefinder"), total=n,
-                  desc=f"evaluate {method}", unit="frame", disable=not progress)
-    res = detector.evaluate(det.detect, frames, method=method)
+                  desc=f"evaluate {method}" + (" (oracle patches)" if oracle_patches else ""),
+                  unit="frame", disable=not progress)
+    if oracle_patches:
+        frames = (((image, mask), row, mask) for image, row, mask in frames)
+        res = detector.evaluate(lambda x: oracle_line_step(det, *x), frames, method=method)
+        res["oracle_patches"] = True
+    else:
+        res = detector.evaluate(det.detect, frames, method=method)
     res["data"] = str(data)
     res["set"] = ds.set
     if gallery_png is not None:
         if method == "rangefinder":
             raise UsageError("--gallery draws camera frames: use it with a vision method")
-        res["gallery"] = str(gallery(det, ds, res["frames"], gallery_png))
+        detect = ((lambda image, k: oracle_line_step(det, image, ds.mask(k))) if oracle_patches
+                  else (lambda image, k: det.detect(image)))
+        res["gallery"] = str(gallery(detect, ds, res["frames"], gallery_png))
     return res
+
+
+def oracle_line_step(det, image, mask):
+    """``det``'s line step and frame decision on its grid labelled from the wire ``mask``."""
+    boxes = det.grid_boxes(np.asarray(image).shape)
+    return det.detection_from_patch_labels(image, oracle_patch_labels(mask, boxes,
+                                                                       det.patch_size))
 
 
 def worst_frames(records: list[dict], count: int = GALLERY_FRAMES) -> list[dict]:
@@ -73,18 +99,19 @@ def _tile(image: np.ndarray, row: dict, d, outcome: str) -> np.ndarray:
     return img
 
 
-def gallery(det, ds, records: list[dict], path: str | Path,
+def gallery(detect, ds, records: list[dict], path: str | Path,
             count: int = GALLERY_FRAMES) -> Path:
     """The worst frames of an evaluation in a grid PNG at ``path``: each with the true line
     (green), the detected line (magenta), the positive patches (orange dots; cyan: the line's
-    inliers) and why it is wrong (miss, wrong line, false alarm) with its errors."""
+    inliers) and why it is wrong (miss, wrong line, false alarm) with its errors;
+    ``detect(image, k)`` answers frame ``k`` of ``ds`` as the evaluation did."""
     worst = worst_frames(records, count)
     by_index = {int(r["index"]): k for k, r in enumerate(ds.rows)}
     tiles = []
     for rec in worst:
         k = by_index[int(rec["index"])]
         image = ds.image(k)
-        tiles.append(_tile(image, ds.rows[k], det.detect(image), rec["outcome"]))
+        tiles.append(_tile(image, ds.rows[k], detect(image, k), rec["outcome"]))
     if not tiles:
         raise UsageError("the evaluation has no frames to draw")
     return contact_sheet(tiles, path, columns=4)
@@ -92,8 +119,9 @@ def gallery(det, ds, records: list[dict], path: str | Path,
 
 def format_evaluation(res: dict) -> str:
     """The figures of an evaluation as a few lines of text."""
-    lines = [f"{res['method']}: accuracy {res['accuracy']:.3f} ({res['correct']}/{res['n']}), "
-             f"{res['ms_per_frame']:.2f} ms/frame"]
+    what = " line step on oracle patches (its ceiling)" if res.get("oracle_patches") else ""
+    lines = [f"{res['method']}{what}: accuracy {res['accuracy']:.3f} ({res['correct']}/"
+             f"{res['n']}), {res['ms_per_frame']:.2f} ms/frame"]
     parts = [f"{k.replace('_', '-')} {res[k]['accuracy']:.3f} (n={res[k]['n']})"
              for k in ("wire", "no_wire") if isinstance(res.get(k), dict)]
     if parts:

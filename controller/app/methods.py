@@ -17,11 +17,14 @@ from detector.baselines import make_baseline
 from detector.rangefinder import RangefinderDetector, RangefinderGeometry
 from sim.scene import camera_fovy_deg, rangefinder_geometry
 
-__all__ = ["METHODS", "TRAINABLE", "DEFAULT_METHOD", "MethodError", "make_detector",
-           "frame_inputs", "range_readings", "make_loop_detector", "loop_rangefinder"]
+__all__ = ["METHODS", "TRAINABLE", "PATCH_METHODS", "DEFAULT_METHOD", "MethodError",
+           "make_detector", "frame_inputs", "range_readings", "make_loop_detector",
+           "loop_rangefinder"]
 
 METHODS = ("ahsl-plus", "ahsl", "hough", "hog-svm", "lbp-fcm", "rangefinder")
 TRAINABLE = ("ahsl-plus", "ahsl", "hog-svm")
+#: The methods that classify grid patches and fit a line through them (evaluate --oracle-patches).
+PATCH_METHODS = ("ahsl-plus", "ahsl", "hog-svm")
 #: The project's best detector: the default of detect, evaluate, train, grasp and the demo.
 DEFAULT_METHOD = "ahsl-plus"
 LOOP_MIN_PATCHES = 12

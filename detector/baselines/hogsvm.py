@@ -277,6 +277,26 @@ class HogSvmDetector:
         return self._from_decisions(boxes, dec, shape, rng=rng,
                                     ignore=resolve_ignore(ignore, shape))
 
+    @property
+    def patch_size(self) -> int:
+        """The side m (px) of the grid's patches."""
+        return int(self.params.m)
+
+    def grid_boxes(self, shape) -> np.ndarray:
+        """(N, 2) top-left (row, col) of the grid patches of an image of ``shape``."""
+        return grid_boxes(*shape[:2], self.params.m)
+
+    def detection_from_patch_labels(self, image, positive, *, rng=None, ignore=None):
+        """The line step on given grid labels (``positive`` (N,) bool in :meth:`grid_boxes`
+        order) instead of the SVM's (``evaluate --oracle-patches``)."""
+        shape = np.asarray(image).shape[:2]
+        boxes = self.grid_boxes(shape)
+        positive = np.asarray(positive, dtype=bool).reshape(-1)
+        if positive.shape != (len(boxes),):
+            raise DetectorError(f"{positive.size} patch labels for a grid of {len(boxes)}")
+        return self._from_decisions(boxes, np.where(positive, 1.0, -1.0), shape, rng=rng,
+                                    ignore=resolve_ignore(ignore, shape))
+
     def _from_decisions(self, boxes, dec, shape, *, rng=None, loose: bool = False,
                         ignore=None) -> Detection:
         p = self.params
