@@ -20,12 +20,18 @@ test: $(STAMP)
 	$(VENV)/bin/ruff check conventions.py assets sim detector controller tests
 	$(VENV)/bin/python -m pytest -q
 
-# Rebuilds the bundled detector model (assets/models/ahsl_default.npz) from generated sets.
+# Rebuilds the bundled detector models from generated sets: the paper's AHSL
+# (assets/models/ahsl_default.npz) and ahsl-plus (assets/models/ahslplus_default.npz).
 model: $(STAMP)
 	$(VENV)/bin/wiregrasp generate --set A --count 350 --seed 100 --out data/train_A --workers 2
 	$(VENV)/bin/wiregrasp generate --set B --count 350 --seed 100 --out data/train_B --workers 2
-	$(VENV)/bin/wiregrasp train --data data/train_A data/train_B --per-image 2 --grid-search \
+	$(VENV)/bin/wiregrasp generate --set A --count 600 --seed 4100 --out data/train_A2 --workers 2
+	$(VENV)/bin/wiregrasp generate --set B --count 600 --seed 4600 --out data/train_B2 --workers 2
+	$(VENV)/bin/wiregrasp train --method ahsl --data data/train_A data/train_B --per-image 2 \
 		--out assets/models/ahsl_default.npz
+	$(VENV)/bin/wiregrasp train --method ahsl-plus \
+		--data data/train_A data/train_A2 data/train_B data/train_B2 \
+		--out assets/models/ahslplus_default.npz
 
 # Rebuilds the robot's camera-frame self mask (assets/robot/self_mask.png) from the arm model.
 self-mask: $(STAMP)
