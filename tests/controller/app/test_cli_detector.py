@@ -6,44 +6,79 @@ import numpy as np
 import pytest
 
 import detector
+from controller.app.evaluation import evaluate_dataset
 from sim.dataset import open_dataset, write_png
 from sim.generate import generate
 
-# The bundled model measured 0.3 to 0.45 on fresh 500-frame sets A and B (see README); a small
-# set is noisy, so the bar sits well below that yet far above the 0.12 that answering
-# "no wire" on every frame would score.
-MIN_BUNDLED_ACCURACY = 0.22
+# Floors of the bundled models on the fresh sets below (60 frames each of A and B, seed 4242),
+# a little under what they measure there (README; on 500-frame sets ahsl-plus scores 0.92 on
+# A and B, the paper's AHSL 0.30 / 0.38, Hough 0.67 / 0.46): answering "no wire" on every
+# frame would score about 0.1.
+PLUS_MIN = 0.80  # ahsl-plus: 0.933 on A, 0.883 on B
+PLUS_OVER_HOUGH = 0.15  # Hough: 0.667 on A, 0.467 on B
+PLUS_ORACLE_MIN = 0.90  # ahsl-plus's line step on oracle patches: 0.950 / 0.967
+AHSL_MIN = 0.20  # the paper's AHSL: 0.250 / 0.450
+AHSL_ORACLE_MIN = 0.60  # its RANSAC line step on oracle patches: 0.717 / 0.750
+TRAINED_MIN = 0.70  # ahsl-plus trained by default on 40 + 40 other frames: 0.817 / 0.883
 
 
 @pytest.fixture(scope="module")
 def small_sets(tmp_path_factory):
     root = tmp_path_factory.mktemp("sets")
     for s in ("A", "B"):
-        generate(s, 30, 4242, root / s, workers=1, progress=False)
+        generate(s, 60, 4242, root / s, workers=1, progress=False)
     return root
 
 
+def _accuracy(method, ds, model=None, oracle=False):
+    return evaluate_dataset(method, ds, model, progress=False, oracle_patches=oracle)["accuracy"]
+
+
 @pytest.mark.slow
-def test_bundled_model_accuracy_on_fresh_frames(small_sets):
-    det = detector.load()
-    accs = []
+@pytest.mark.parametrize("s", ["A", "B"])
+def test_bundled_models_on_fresh_frames(small_sets, s):
+    ds = small_sets / s
+    plus, ahsl, hough = (_accuracy(m, ds) for m in ("ahsl-plus", "ahsl", "hough"))
+    assert plus >= PLUS_MIN and plus >= hough + PLUS_OVER_HOUGH, (plus, hough)
+    assert ahsl >= AHSL_MIN, ahsl
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("s", ["A", "B"])
+def test_oracle_patches_give_each_line_steps_ceiling(small_sets, s):
+    ds = small_sets / s
+    plus, ahsl = (_accuracy(m, ds, oracle=True) for m in ("ahsl-plus", "ahsl"))
+    assert plus >= PLUS_ORACLE_MIN and ahsl >= AHSL_ORACLE_MIN, (plus, ahsl)
+    # the band step reaches what RANSAC through the patch centres cannot
+    assert plus > ahsl + 0.1, (plus, ahsl)
+
+
+@pytest.mark.slow
+def test_the_default_train_gives_a_usable_model(cli, small_sets, tmp_path):
+    for s, seed in (("A", 4343), ("B", 4344)):
+        generate(s, 40, seed, tmp_path / s, workers=1, progress=False)
+    model = tmp_path / "m.npz"
+    r = cli("train", "--data", str(tmp_path / "A"), str(tmp_path / "B"), "--out", str(model),
+            "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "trained ahsl-plus on 80 frames" in r.stdout
     for s in ("A", "B"):
         ds = open_dataset(small_sets / s)
-        res = detector.evaluate(det.detect, ds.frames(), method="ahsl")
-        accs.append(res["accuracy"])
-    assert np.mean(accs) >= MIN_BUNDLED_ACCURACY, accs
+        none = sum(not int(r["has_wire"]) for r in ds.rows) / len(ds)
+        acc = _accuracy("ahsl-plus", small_sets / s, str(model))
+        assert acc >= TRAINED_MIN and acc > none + 0.5, (s, acc, none)
 
 
 @pytest.mark.slow
 def test_train_evaluate_detect_round_trip(cli, small_sets, tmp_path):
     model = tmp_path / "m.npz"
-    r = cli("train", "--data", str(small_sets / "A"), "--out", str(model), "--per-image", "20",
-             "--frames-per-set", "12", "--mining-rounds", "1", "--quiet")
+    r = cli("train", "--method", "ahsl", "--data", str(small_sets / "A"), "--out", str(model),
+            "--per-image", "20", "--frames-per-set", "12", "--mining-rounds", "1", "--quiet")
     assert r.returncode == 0, r.stderr
     assert detector.load(model).params.beta == 0.2
     out = tmp_path / "eval.json"
-    r = cli("evaluate", "--data", str(small_sets / "B"), "--model", str(model), "--json",
-             str(out), "--limit", "8", "--quiet")
+    r = cli("evaluate", "--method", "ahsl", "--data", str(small_sets / "B"), "--model",
+            str(model), "--json", str(out), "--limit", "8", "--quiet")
     assert r.returncode == 0, r.stderr
     res = json.loads(out.read_text())
     # the command's figures are the library's on the same 8 frames
@@ -55,7 +90,7 @@ def test_train_evaluate_detect_round_trip(cli, small_sets, tmp_path):
         assert res[key] == here[key], key
     assert res["accuracy"] == res["correct"] / 8
     img = small_sets / "A" / "images" / "000000.png"
-    r = cli("detect", "--model", str(model), str(img))
+    r = cli("detect", "--method", "ahsl", "--model", str(model), str(img))
     assert r.returncode == 0, r.stderr
     lines = r.stdout.strip().splitlines()
     assert len(lines) == 1
