@@ -63,8 +63,11 @@ def _time(fn, frames, repeat: int) -> float:
     return best / len(frames)
 
 
-def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int = 5) -> dict:
-    """Time the three paths on ``frames`` (arrays, or (array, label) pairs).
+def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int = 5,
+              others: dict | None = None) -> dict:
+    """Time the three paths on ``frames`` (arrays, or (array, label) pairs), and the
+    detectors ``others`` ({name: detector}) on the same frames as given (colour ones in
+    colour), each also as a multiple of Canny + HoughLines and of the first of them.
 
     Returns a JSON-able dict: fast_fps, reference_fps, speedup, hough_fps, n_frames,
     patch_label_agreement (fraction of grid patches where fast and reference labels agree),
@@ -76,7 +79,8 @@ def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int =
     from threadpoolctl import threadpool_limits
 
     rng = np.random.default_rng(rng)
-    imgs = [as_gray_uint8(f[0] if isinstance(f, tuple | list) else f) for f in frames]
+    raw = [f[0] if isinstance(f, tuple | list) else f for f in frames]
+    imgs = [as_gray_uint8(f) for f in raw]
     if not imgs:
         raise DetectorError("run_bench needs at least one frame")
     seeds = rng.integers(2**31 - 1, size=len(imgs))
@@ -106,6 +110,11 @@ def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int =
                 cv2.HoughLines(edges, 1, np.pi / 180, 80)
 
             t_hough = _time(hough, imgs, repeat)
+            t_others = {}
+            for name, other in (others or {}).items():
+                for im in raw[:2]:
+                    other.detect(im)
+                t_others[name] = _time(other.detect, raw, repeat)
     finally:
         cv2.setNumThreads(old_threads)
     out = {
@@ -119,18 +128,30 @@ def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int =
         "hough_fps": 1.0 / t_hough,
         "hough_ms_per_frame": 1000.0 * t_hough,
         "patch_label_agreement": float(np.mean(agree)),
+        "hough_multiple": t_fast / t_hough,
+        "others": {name: {"fps": 1.0 / t, "ms_per_frame": 1000.0 * t,
+                          "hough_multiple": t / t_hough} for name, t in t_others.items()},
     }
+    if t_others:
+        first = next(iter(t_others.values()))
+        out["ahsl_multiple_of_first_other"] = t_fast / first
     rows = [
         ("ahsl fast (filter+LBP+SVM+RANSAC)", out["fast_ms_per_frame"], out["fast_fps"]),
         ("ahsl reference (skimage LBP/patch + SVC.predict)", out["reference_ms_per_frame"],
          out["reference_fps"]),
         ("OpenCV Canny + HoughLines", out["hough_ms_per_frame"], out["hough_fps"]),
     ]  # fmt: skip
-    lines = [f"{'path':<50} {'ms/frame':>9} {'frames/s':>9}"]
-    lines += [f"{n:<50} {ms:9.2f} {fps:9.1f}" for n, ms, fps in rows]
+    rows += [(name, o["ms_per_frame"], o["fps"]) for name, o in out["others"].items()]
+    lines = [f"{'path':<50} {'ms/frame':>9} {'frames/s':>9} {'x Hough':>8}"]
+    lines += [f"{n:<50} {ms:9.2f} {fps:9.1f} {ms / out['hough_ms_per_frame']:8.1f}"
+              for n, ms, fps in rows]
     lines.append(
         f"speedup fast/reference: {out['speedup']:.1f}x; patch labels agree: "
         f"{100 * out['patch_label_agreement']:.2f}% ({out['size']}, {len(imgs)} frames)"
     )
+    if t_others:
+        name = next(iter(t_others))
+        lines.append(f"ahsl fast takes {out['ahsl_multiple_of_first_other']:.2f}x the time of "
+                     f"{name}")
     out["table"] = "\n".join(lines)
     return out

@@ -141,21 +141,26 @@ def bench_sim(frames: int, seed: int, quiet: bool) -> dict:
 
 
 def bench_detector(frames: int, seed: int, model: str | None) -> dict:
+    """The paper's AHSL (``model``, default the bundled one) against its reference and Hough,
+    and the bundled ahsl-plus beside them, on the same rendered frames."""
     det = detector.load(model)
     imgs = [img for img, _, _ in render_frames(max(1, frames // 2), seed)]
-    return detector.run_bench(imgs, det, rng=seed)
+    return detector.run_bench(imgs, det, rng=seed,
+                              others={"ahsl-plus (bundled, colour frames)": detector.load_plus()})
 
 
 def bench_loop(episodes: int, seed: int) -> dict:
-    """Real-time factor of the loop in this process: oracle and AHSL on the same episodes."""
+    """Real-time factor of the loop in this process: oracle, ahsl-plus and AHSL on the same
+    episodes."""
     runner = EpisodeRunner()
     res: dict = {}
     try:
         runner.run(episode_tasks(1, seed, SourceSpec("oracle"))[0])  # warm-up
         # the oracle as the campaign plays it (no camera image), the oracle with the image
-        # rendered (what a looking source pays besides its detector), and AHSL
+        # rendered (what a looking source pays besides its detector), ahsl-plus and AHSL
         for label, spec, images in (("oracle", SourceSpec("oracle"), False),
                                     ("oracle_rendered", SourceSpec("oracle"), True),
+                                    ("ahsl-plus", SourceSpec("detector", "ahsl-plus"), True),
                                     ("ahsl", SourceSpec("detector", "ahsl"), True)):
             played = [_play_timed(runner, t, images) for t in episode_tasks(episodes, seed, spec)]
             rows = [row for row, _ in played]

@@ -27,6 +27,7 @@ from .episodes import SourceSpec, run_grasp, summary_table
 from .errors import USER_ERRORS, UsageError
 from .evaluation import detect_images, evaluate_dataset, format_evaluation
 from .methods import DEFAULT_METHOD, METHODS, TRAINABLE
+from .threads import one_thread_per_process
 from .training import train_method
 
 __all__ = ["main", "build_parser"]
@@ -438,6 +439,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     prog = f"wiregrasp {args.command}"
+    one_thread_per_process()
     try:
         return int(args.func(args) or 0)
     except USER_ERRORS as exc:

@@ -30,6 +30,7 @@ from sim.distributed import ray_map
 from ..arm import ArmModel
 from ..loop import REASONS, DetectorSource, OracleSource, PerturbedOracleSource, run_episode
 from .methods import DEFAULT_METHOD, make_loop_detector
+from .threads import one_thread_per_process
 from .video import record_episode
 
 __all__ = ["SourceSpec", "EpisodeTask", "episode_tasks", "EpisodeRunner", "run_tasks",
@@ -222,7 +223,7 @@ def run_tasks(tasks: list[EpisodeTask], *, workers: int = 1, progress: bool = Tr
                     runner.close()
         else:
             ctx = mp.get_context("spawn")
-            with ctx.Pool(min(workers, len(tasks))) as pool:
+            with ctx.Pool(min(workers, len(tasks)), initializer=one_thread_per_process) as pool:
                 for item in pool.imap(_worker_run, tasks, chunksize=1):
                     note(item)
     finally:
