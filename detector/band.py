@@ -80,7 +80,8 @@ class BandParams:
     fires on the edge strips wants a wider inside window, e.g. 8 / 10),
     ``edge_max_slope`` / ``edge_slope_reach_px`` / ``edge_slope_step`` (slope search: at
     least ±``edge_max_slope``, wider for short bands), ``edge_balance`` (weaker/stronger edge
-    below which the weaker side falls back to the band, by ``edge_band_margin_px``),
+    below which the weaker side falls back to the band, by ``edge_band_margin_px``, with
+    the found edge's slope when ``edge_one_side_slope``),
     ``edge_min_contrast`` (grey levels), ``edge_min_chunks``, ``edge_max_shift_px`` (unused
     by the step search; kept for the model files' parameter sets), ``edge_texture_weight``
     (a high-pass energy channel in the strip; 0: off).  No wire: ``min_inliers``,
@@ -118,6 +119,7 @@ class BandParams:
     edge_slope_step: float = 0.01
     edge_band_margin_px: float = 2.0
     edge_min_contrast: float = 3.0
+    edge_one_side_slope: bool = True
     min_inliers: int = 3
     min_length_px: float = 20.0
     min_coverage: float = 0.1
@@ -538,10 +540,16 @@ def refine_with_edges(image, point, direction, band_edges, t_range, p: BandParam
     chunks = int(min(ca, cb))
     if min(ma, mb) < p.edge_balance * max(ma, mb):
         sides = 1
+        # the weak side falls back to the band's edge at the strip's middle; with
+        # ``edge_one_side_slope`` it takes its slope from the found silhouette (mirrored with
+        # the band's own convergence), not from the band: a short or cut band's angle is less
+        # certain than a long straight silhouette's
         if ma < mb:
-            oa, sa, chunks = lo_m - p.edge_band_margin_px, l1, cb
+            oa, chunks = lo_m - p.edge_band_margin_px, cb
+            sa = sb - (h1 - l1) if p.edge_one_side_slope else l1
         else:
-            ob, sb, chunks = hi_m + p.edge_band_margin_px, h1, ca
+            ob, chunks = hi_m + p.edge_band_margin_px, ca
+            sb = sa + (h1 - l1) if p.edge_one_side_slope else h1
     if not ob - oa >= p.edge_min_width_px or ob - oa > p.edge_max_width_px:
         return {"ok": False, "chunks": chunks}
     c_mid = 0.5 * (oa + ob)

@@ -3,10 +3,13 @@
 One command generates (or reuses, when complete) the training and test sets, trains what needs
 training, evaluates every configuration on the same test frames and writes into DIR:
 
-- ``table2.md``: no filter, fixed c = 0.9 and the adaptive filter at β = 0.5 (Table II);
+- ``table2.md``: no filter, fixed c = 0.9 and the adaptive filter at β = 0.5 (Table II), the
+  adaptive filter in both readings of eq. 4 (c = Mag1 / Mag2 of the log-magnitude spectrum,
+  the default, and of |F|);
 - ``figure13.csv``, ``figure13.png``: accuracy against β = 0, 0.05, ..., 1 (Figure 13);
 - ``table3.md``, ``figure14.png``: hough, hog-svm, lbp-fcm, rangefinder and AHSL at β = 0.2,
-  with milliseconds per frame (Table III, Figure 14);
+  with milliseconds per frame (Table III, Figure 14), and the project's ``ahsl-plus`` trained
+  on the same frames (a row the paper does not have);
 - ``report.md``: each figure beside the paper's and, for each of the paper's findings, whether
   the synthetic sets agree (with the binomial uncertainty that decides it);
 - ``results.json``: every number above.
@@ -32,6 +35,7 @@ from tqdm import tqdm
 import detector
 from conventions import atomic_path, atomic_write_bytes
 from detector.baselines import make_baseline, train_hog_svm
+from detector.robot import robot_mask
 from sim.dataset import open_dataset
 from sim.generate import generate
 
@@ -53,7 +57,10 @@ PAPER = {
     # about 0.2 at β = 1.
     "figure13": {"best_beta": 0.2, "beta0": 0.69, "beta1": 0.20},
 }
-FILTERS = ("off", "fixed", "adaptive")
+FILTERS = ("off", "fixed", "adaptive", "adaptive-abs")
+FILTER_NAMES = {"off": "no filter", "fixed": "fixed c = 0.9", "adaptive": "adaptive (log |F|)",
+                "adaptive-abs": "adaptive (|F|)"}
+PLUS = "ahsl-plus"
 BASELINES = ("hough", "hog-svm", "lbp-fcm", "rangefinder")
 
 
@@ -118,6 +125,10 @@ def run(out: str | Path, quick: bool = False, workers: int = 2, progress: bool =
         det = _baseline(method, samples, data)
         res = eval_both(method, det, method)
         results["table3"][method] = {s: _summary(r) for s, r in res.items()}
+    plus = detector.train_plus(samples, ignore=robot_mask(samples[0][0].shape),
+                               rng=np.random.default_rng(0), progress=progress)
+    res = eval_both(PLUS, plus, PLUS)
+    results["table3"][PLUS] = {s: _summary(r) for s, r in res.items()}
     results["wall_s"] = time.perf_counter() - t_start
     _write(out, results, quick)
     return results
@@ -143,6 +154,21 @@ def _pct(x: float) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.1f}"
 
 
+def _filters(t2: dict) -> list[str]:
+    """The filters a results file holds (older ones have no adaptive-abs column)."""
+    return [f for f in FILTERS if f in t2]
+
+
+def _paper2(s: str, f: str) -> float:
+    """The paper's Table II figure for filter ``f``: its one adaptive column for both
+    readings."""
+    return PAPER["table2"][s]["adaptive" if f.startswith("adaptive") else f]
+
+
+def _methods(t3: dict) -> list[str]:
+    return list(BASELINES) + ["ahsl"] + ([PLUS] if PLUS in t3 else [])
+
+
 def write_reports(out: str | Path, quick: bool = False) -> None:
     """Rewrite the tables, figures and report of DIR from its results.json."""
     out = Path(out)
@@ -165,10 +191,10 @@ def _write(out: Path, r: dict, quick: bool) -> None:
     lines = ["# Table II: the homomorphic filter (β = 0.5)", "",
              f"Accuracy (%) on synthetic test sets of {n_test} frames each; the paper's in "
              "brackets.", "",
-             "| set | no filter | fixed c = 0.9 | adaptive |", "|---|---|---|---|"]
+             "| set | " + " | ".join(FILTER_NAMES[f] for f in _filters(t2)) + " |",
+             "|---|" + "---|" * len(_filters(t2))]
     for s in ("A", "B"):
-        cells = [f"{_pct(t2[f][s]['accuracy'])} ({_pct(PAPER['table2'][s][f])})"
-                 for f in FILTERS]
+        cells = [f"{_pct(t2[f][s]['accuracy'])} ({_pct(_paper2(s, f))})" for f in _filters(t2)]
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
     _text(out / "table2.md", lines)
 
@@ -191,11 +217,11 @@ def _write(out: Path, r: dict, quick: bool) -> None:
     _figure(fig, out / "figure13.png")
 
     t3 = r["table3"]
-    order = list(BASELINES) + ["ahsl"]
+    order = _methods(t3)
     names = {"hough": "Hough transformation (Cong and Wei 2011)",
              "hog-svm": "HOG + SVM (Song et al. 2014)", "lbp-fcm": "LBP + FCM (Wenming 2014)",
              "rangefinder": "Range sensors (after SunSin and JangMyung 2008)",
-             "ahsl": "AHSL (β = 0.2)"}
+             "ahsl": "AHSL (β = 0.2)", PLUS: "ahsl-plus (this project; not in the paper)"}
     lines = ["# Table III: comparison with other methods", "",
              f"Accuracy (%) on synthetic test sets of {n_test} frames each, the paper's in "
              "brackets, and milliseconds per frame (mean over both sets, this machine).", "",
@@ -203,8 +229,9 @@ def _write(out: Path, r: dict, quick: bool) -> None:
     for mth in order:
         a, b = t3[mth]["A"], t3[mth]["B"]
         ms = (a["ms_per_frame"] + b["ms_per_frame"]) / 2
-        lines.append(f"| {names[mth]} | {_pct(a['accuracy'])} ({_pct(PAPER['table3']['A'][mth])})"
-                     f" | {_pct(b['accuracy'])} ({_pct(PAPER['table3']['B'][mth])}) | {ms:.2f} |")
+        pa, pb = (PAPER["table3"][s].get(mth) for s in ("A", "B"))
+        lines.append(f"| {names[mth]} | {_pct(a['accuracy'])} ({_pct(pa)}) | "
+                     f"{_pct(b['accuracy'])} ({_pct(pb)}) | {ms:.2f} |")
     _text(out / "table3.md", lines)
     fig = Figure(figsize=(7, 4))
     ax = fig.subplots()
@@ -212,8 +239,8 @@ def _write(out: Path, r: dict, quick: bool) -> None:
     for k, s in enumerate(("A", "B")):
         ax.bar(x + (k - 0.5) * 0.38, [t3[m][s]["accuracy"] for m in order], 0.38,
                label=f"synthetic {s}")
-        ax.plot(x + (k - 0.5) * 0.38, [PAPER["table3"][s][m] for m in order], "k_", ms=14,
-                mew=2, label="paper" if k == 0 else None)
+        ax.plot(x + (k - 0.5) * 0.38, [PAPER["table3"][s].get(m, np.nan) for m in order], "k_",
+                ms=14, mew=2, label="paper" if k == 0 else None)
     ax.set_xticks(x, order)
     ax.set_ylabel("accuracy")
     ax.set_ylim(0, 1)
@@ -241,13 +268,22 @@ def _report(r: dict, quick: bool) -> str:
             f"{r['wall_s'] / 60:.1f} min.", "",
             "95% binomial (Wilson) half-widths at this size: about "
             f"±{100 * hw(0.5):.1f} points near 50%, ±{100 * hw(0.2):.1f} near 20%.", ""]
-    out += ["## Table II (β = 0.5)", "", "| set | no filter | fixed | adaptive |",
-            "|---|---|---|---|"]
+    filters = _filters(t2)
+    out += ["## Table II (β = 0.5)", "",
+            "| set | " + " | ".join(FILTER_NAMES[f] for f in filters) + " |",
+            "|---|" + "---|" * len(filters)]
     for s in ("A", "B"):
-        out.append(f"| {s} ours | " + " | ".join(_pct(t2[f][s]["accuracy"]) for f in FILTERS)
+        out.append(f"| {s} ours | " + " | ".join(_pct(t2[f][s]["accuracy"]) for f in filters)
                    + " |")
-        out.append(f"| {s} paper | " + " | ".join(_pct(PAPER["table2"][s][f]) for f in FILTERS)
+        out.append(f"| {s} paper | " + " | ".join(_pct(_paper2(s, f)) for f in filters)
                    + " |")
+    out += ["", "The paper's eq. 4 sets c = Mag1 / Mag2, the largest over the second largest "
+            "value in a square window of the spectrum. Read on |F|, Mag1 is the DC term and c "
+            "comes out 20 to 110 on these frames; read on the log-magnitude spectrum (the "
+            "spectrum as it is usually drawn), c comes out 1.3 to 1.5, beside the paper's fixed "
+            "c = 0.9 'set empirically'. The paper compares its adaptive c with that fixed 0.9 "
+            "as two settings of one filter, which only the log reading makes them: it is the "
+            "default, and |F| stays selectable (--filter adaptive-abs)."]
     mean = {b: (f13[f"{b:.2f}"]["A"]["accuracy"] + f13[f"{b:.2f}"]["B"]["accuracy"]) / 2
             for b in BETAS}
     best = max(BETAS, key=lambda b: (mean[b], -abs(b - 0.2)))
@@ -259,18 +295,17 @@ def _report(r: dict, quick: bool) -> str:
             "(paper about 20%). Curve: figure13.png, numbers: figure13.csv.", "",
             "## Table III", "", "| method | A ours | A paper | B ours | B paper |",
             "|---|---|---|---|---|"]
-    order = list(BASELINES) + ["ahsl"]
-    for m in order:
+    for m in _methods(t3):
         out.append(f"| {m} | {_pct(t3[m]['A']['accuracy'])} | "
-                   f"{_pct(PAPER['table3']['A'][m])} | {_pct(t3[m]['B']['accuracy'])} | "
-                   f"{_pct(PAPER['table3']['B'][m])} |")
+                   f"{_pct(PAPER['table3']['A'].get(m))} | {_pct(t3[m]['B']['accuracy'])} | "
+                   f"{_pct(PAPER['table3']['B'].get(m))} |")
     out += ["", "## The paper's findings, checked", ""]
 
     def verdict(ok: bool) -> str:
         return "**agrees**" if ok else "**does not agree**"
 
     for s in ("A", "B"):
-        a = [t2[f][s]["accuracy"] for f in FILTERS]
+        a = [t2[f][s]["accuracy"] for f in ("off", "fixed", "adaptive")]
         ordered = a[2] > a[1] > a[0]
         sig = (a[2] - a[1]) > 2 * hw(a[2]) and (a[1] - a[0]) > 2 * hw(a[1])
         caveat = ("" if sig or not ordered else "; the gaps are within the binomial "
@@ -282,6 +317,16 @@ def _report(r: dict, quick: bool) -> str:
                       "invariant to monotonic intensity changes, so compensating smooth "
                       "illumination changes them little, and the filter's per-image stretch "
                       "moves R, U and E as much as it helps them."))
+    if "adaptive-abs" in t2:
+        cmp = []
+        for s in ("A", "B"):
+            lg, ab, fx = (t2[f][s]["accuracy"] for f in ("adaptive", "adaptive-abs", "fixed"))
+            cmp.append(f"set {s}: log {_pct(lg)}%, |F| {_pct(ab)}%, fixed {_pct(fx)}%")
+        out.append("- The two readings of eq. 4 (c from the log-magnitude spectrum or from |F|): "
+                   + "; ".join(cmp) + ". The log reading is kept as the default for the reason "
+                   "above (its c sits beside the paper's 0.9); the accuracies do not decide "
+                   "between the readings where they differ by less than the binomial "
+                   f"uncertainty (±{100 * hw(0.35):.1f} points near 35%).")
     near = abs(best - 0.2) <= 0.1
     out.append(f"- The best β near 0.2: {verdict(near)} (best {best:.2f}; mean accuracy "
                f"{_pct(mean[best])}% against {_pct(mean[0.2])}% at 0.2)."
@@ -313,6 +358,13 @@ def _report(r: dict, quick: bool) -> str:
                + (" Set A's dark, weathered strands show less of the helical texture the "
                   "features rely on, as the paper explains for its older wire." if b_easier
                   else ""))
+    if PLUS in t3:
+        for s in ("A", "B"):
+            rest = [m for m in _methods(t3) if m != PLUS]
+            top = max(rest, key=lambda m: t3[m][s]["accuracy"])
+            out.append(f"- ahsl-plus (this project's detector, trained on the same frames), set "
+                       f"{s}: {_pct(t3[PLUS][s]['accuracy'])}% against the best of the paper's "
+                       f"methods here, {top} at {_pct(t3[top][s]['accuracy'])}%.")
     out += ["", "Failure counts of AHSL (β = 0.2) on A / B: misses "
             f"{t3['ahsl']['A'].get('misses')} / {t3['ahsl']['B'].get('misses')}, wrong line "
             f"{t3['ahsl']['A'].get('wrong_line')} / {t3['ahsl']['B'].get('wrong_line')}, "

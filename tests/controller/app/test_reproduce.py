@@ -11,8 +11,13 @@ import controller.app.reproduce as reproduce
 from controller.app.reproduce import BETAS, PAPER, run
 
 SIZES = {"train": 16, "test": 8, "per_image": 2}
-FILTERS = ("off", "fixed", "adaptive")
-METHODS = ("hough", "hog-svm", "lbp-fcm", "rangefinder", "ahsl")
+FILTERS = ("off", "fixed", "adaptive", "adaptive-abs")
+METHODS = ("hough", "hog-svm", "lbp-fcm", "rangefinder", "ahsl", "ahsl-plus")
+PAPERS = ("hough", "hog-svm", "lbp-fcm", "rangefinder", "ahsl")  # the paper's own methods
+
+
+def _paper2(s, f):  # the paper's one adaptive column stands beside both readings of eq. 4
+    return PAPER["table2"][s]["adaptive" if f.startswith("adaptive") else f]
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +72,7 @@ def test_tables_and_csv_show_the_results(quick):
     assert set(t2) == {"A", "B"}
     for s, cells in t2.items():
         assert cells == [f"{_pct(r['table2'][f][s]['accuracy'])} "
-                         f"({_pct(PAPER['table2'][s][f])})" for f in FILTERS]
+                         f"({_pct(_paper2(s, f))})" for f in FILTERS]
     with open(out / "figure13.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [float(row["beta"]) for row in rows] == list(BETAS)
@@ -79,8 +84,8 @@ def test_tables_and_csv_show_the_results(quick):
           if line.startswith("| ") and "---" not in line][1:]
     assert len(t3) == len(METHODS)
     for line, m in zip(t3, METHODS, strict=True):
-        a, b = (f"{_pct(r['table3'][m][s]['accuracy'])} ({_pct(PAPER['table3'][s][m])})"
-                for s in ("A", "B"))
+        a, b = (f"{_pct(r['table3'][m][s]['accuracy'])} "
+                f"({_pct(PAPER['table3'][s][m]) if m in PAPERS else '-'})" for s in ("A", "B"))
         assert line.split("|")[2].strip() == a and line.split("|")[3].strip() == b, line
 
 
@@ -106,12 +111,17 @@ def test_each_finding_follows_from_the_results(quick):
     report = (out / "report.md").read_text()
     assert "**Quick run**" in report
     for s in ("A", "B"):
-        none, fixed, adaptive = (r["table2"][f][s]["accuracy"] for f in FILTERS)
+        none, fixed, adaptive = (r["table2"][f][s]["accuracy"] for f in FILTERS[:3])
         assert _finding(report, f"Adaptive filter better than fixed better than none, set {s}") \
             == (adaptive > fixed > none)
         ahsl = r["table3"]["ahsl"][s]["accuracy"]
         assert _finding(report, f"AHSL ahead of every baseline, set {s}") == \
-            all(ahsl > r["table3"][m][s]["accuracy"] for m in METHODS[:-1])
+            all(ahsl > r["table3"][m][s]["accuracy"] for m in PAPERS[:-1])
+        plus = r["table3"]["ahsl-plus"][s]["accuracy"]
+        top = max(PAPERS, key=lambda m: r["table3"][m][s]["accuracy"])
+        assert (f"- ahsl-plus (this project's detector, trained on the same frames), set {s}: "
+                f"{_pct(plus)}% against the best of the paper's methods here, {top} at "
+                f"{_pct(r['table3'][top][s]['accuracy'])}%.") in report
     mean = {b: (r["figure13"][f"{b:.2f}"]["A"]["accuracy"]
                 + r["figure13"][f"{b:.2f}"]["B"]["accuracy"]) / 2 for b in BETAS}
     top = max(mean.values())
