@@ -125,6 +125,7 @@ def run(out: str | Path, quick: bool = False, workers: int = 2, progress: bool =
         det = _baseline(method, samples, data)
         res = eval_both(method, det, method)
         results["table3"][method] = {s: _summary(r) for s, r in res.items()}
+    results["filter_c"] = _filter_c([data["test", s] for s in ("A", "B")])
     plus = detector.train_plus(samples, ignore=robot_mask(samples[0][0].shape),
                                rng=np.random.default_rng(0), progress=progress)
     res = eval_both(PLUS, plus, PLUS)
@@ -132,6 +133,17 @@ def run(out: str | Path, quick: bool = False, workers: int = 2, progress: bool =
     results["wall_s"] = time.perf_counter() - t_start
     _write(out, results, quick)
     return results
+
+
+def _filter_c(sets) -> dict:
+    """The adaptive filter's c over the test frames in each reading of eq. 4: 5th
+    percentile, median, 95th percentile."""
+    out = {}
+    for mode in ("adaptive", "adaptive-abs"):
+        cs = [detector.adaptive_c(ds.image(i), mode) for ds in sets for i in range(len(ds))]
+        q5, q50, q95 = np.percentile(cs, [5, 50, 95])
+        out[mode] = {"p5": float(q5), "median": float(q50), "p95": float(q95)}
+    return out
 
 
 def _baseline(method, samples, data):
@@ -277,13 +289,19 @@ def _report(r: dict, quick: bool) -> str:
                    + " |")
         out.append(f"| {s} paper | " + " | ".join(_pct(_paper2(s, f)) for f in filters)
                    + " |")
-    out += ["", "The paper's eq. 4 sets c = Mag1 / Mag2, the largest over the second largest "
-            "value in a square window of the spectrum. Read on |F|, Mag1 is the DC term and c "
-            "comes out 20 to 110 on these frames; read on the log-magnitude spectrum (the "
-            "spectrum as it is usually drawn), c comes out 1.3 to 1.5, beside the paper's fixed "
-            "c = 0.9 'set empirically'. The paper compares its adaptive c with that fixed 0.9 "
-            "as two settings of one filter, which only the log reading makes them: it is the "
-            "default, and |F| stays selectable (--filter adaptive-abs)."]
+    fc = r.get("filter_c")
+    if fc:
+        ca, cb = fc["adaptive-abs"], fc["adaptive"]
+        out += ["", "The paper's eq. 4 sets c = Mag1 / Mag2, the largest over the second "
+                "largest value in a square window of the spectrum. Read on |F|, Mag1 is the DC "
+                f"term and c comes out {ca['p5']:.1f} to {ca['p95']:.1f} (median "
+                f"{ca['median']:.1f}; 5th to 95th percentile over the test frames); read on "
+                "the log-magnitude spectrum (the spectrum as it is usually drawn), c comes out "
+                f"{cb['p5']:.2f} to {cb['p95']:.2f} (median {cb['median']:.2f}), beside the "
+                "paper's fixed c = 0.9 'set empirically'. The paper compares its adaptive c "
+                "with that fixed 0.9 as two settings of one filter, which only the log reading "
+                "makes them: it is the default, and |F| stays selectable "
+                "(--filter adaptive-abs)."]
     mean = {b: (f13[f"{b:.2f}"]["A"]["accuracy"] + f13[f"{b:.2f}"]["B"]["accuracy"]) / 2
             for b in BETAS}
     best = max(BETAS, key=lambda b: (mean[b], -abs(b - 0.2)))
