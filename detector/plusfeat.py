@@ -84,37 +84,74 @@ def grid_centres_uv(h: int, w: int, m: int = M, s: int = S) -> np.ndarray:
     return out
 
 
+def _integral_into(out: np.ndarray) -> np.ndarray:
+    """Turn ``out`` (bh + 1, bw + 1, C) float64, holding a block image in ``out[1:, 1:]`` and
+    zeros in its first row and column, into that image's summed-area table, in place.
+
+    The sums are taken in the order of ``cv2.integral`` (prefix sums along each row, then
+    each row added to the table's row above), so the table is bit-identical to it, for all
+    channels at once (``cv2.integral`` takes at most 4).
+    """
+    o = out[1:, 1:]
+    for x in range(1, o.shape[1]):
+        np.add(o[:, x - 1], o[:, x], out=o[:, x])
+    for y in range(1, o.shape[0]):
+        np.add(o[y - 1], o[y], out=o[y])
+    return out
+
+
 def _integral(block: np.ndarray) -> np.ndarray:
-    """Summed-area table (bh + 1, bw + 1, C) float64 of a (bh, bw, C) float32 block image."""
+    """Summed-area table (bh + 1, bw + 1, C) float64 of a (bh, bw, C) float32 block image
+    (equal to ``cv2.integral(block, sdepth=cv2.CV_64F)`` channel by channel)."""
     bh, bw, nc = block.shape
-    parts = [cv2.integral(np.ascontiguousarray(block[..., k:k + 4]), sdepth=cv2.CV_64F)
-             for k in range(0, nc, 4)]
-    parts = [q[..., None] if q.ndim == 2 else q for q in parts]
-    return np.concatenate(parts, axis=2)
+    out = np.zeros((bh + 1, bw + 1, nc), np.float64)
+    out[1:, 1:] = block
+    return _integral_into(out)
 
 
-def _box_means(cs: np.ndarray, k: int, step: int, off: int, gr: int, gc: int):
-    """Means over k × k block windows starting at block (off + step·i, off + step·j), from the
-    summed-area table ``cs`` of the block image; windows partly outside the image are
-    averaged over their inside part."""
-    bh, bw = cs.shape[0] - 1, cs.shape[1] - 1
+@functools.lru_cache(maxsize=16)
+def _box_index(bh: int, bw: int, k: int, step: int, off: int, gr: int, gc: int):
+    """Flat corner indices (4, gr·gc) into the (bh + 1)·(bw + 1) summed-area table of the
+    k × k block windows of :func:`_box_means`, and their inside areas (gr·gc, 1) float64."""
     r0 = off + step * np.arange(gr)
     c0 = off + step * np.arange(gc)
     r1, c1 = np.clip(r0 + k, 0, bh), np.clip(c0 + k, 0, bw)
     r0, c0 = np.clip(r0, 0, bh), np.clip(c0, 0, bw)
-    a, b = cs[r1], cs[r0]
-    s = a[:, c1] - b[:, c1] - a[:, c0] + b[:, c0]
-    n = ((r1 - r0)[:, None] * (c1 - c0)[None, :])[..., None]
-    return s / np.maximum(n, 1)
+    W = bw + 1
+    corners = np.stack([(r1[:, None] * W + c1[None, :]).ravel(),
+                        (r0[:, None] * W + c1[None, :]).ravel(),
+                        (r1[:, None] * W + c0[None, :]).ravel(),
+                        (r0[:, None] * W + c0[None, :]).ravel()])
+    n = ((r1 - r0)[:, None] * (c1 - c0)[None, :]).reshape(-1, 1)
+    area = np.maximum(n, 1).astype(np.float64)
+    corners.setflags(write=False)
+    area.setflags(write=False)
+    return corners, area
+
+
+def _box_means(cs: np.ndarray, k: int, step: int, off: int, gr: int, gc: int):
+    """Means (gr·gc, C) over k × k block windows starting at block (off + step·i,
+    off + step·j) (row-major over (i, j)), from the summed-area table ``cs`` of the block
+    image; windows partly outside the image are averaged over their inside part."""
+    bh, bw, nc = cs.shape[0] - 1, cs.shape[1] - 1, cs.shape[2]
+    (ia, ib, ic, id_), area = _box_index(bh, bw, k, step, off, gr, gc)
+    flat = cs.reshape(-1, nc)
+    s = flat[ia] - flat[ib]
+    s -= flat[ic]
+    s += flat[id_]
+    s /= area
+    return s
 
 
 @functools.lru_cache(maxsize=8)
 def _block_index(h: int, w: int) -> tuple[np.ndarray, int, int]:
-    """Flat 3 × 3 block index of every pixel of the cropped image (bh·bw blocks)."""
+    """10 × the flat 3 × 3 block index of every pixel of the cropped image (bh·bw blocks):
+    added to a pixel's LBP code (0..9), its bin in the per-block histograms."""
     bh, bw = h // BLOCK, w // BLOCK
     rr = np.arange(bh * BLOCK) // BLOCK
     cc = np.arange(bw * BLOCK) // BLOCK
-    idx = (rr[:, None] * bw + cc[None, :]).astype(np.int64)
+    idx = ((rr[:, None] * bw + cc[None, :]) * 10).astype(np.intp)
+    idx.setflags(write=False)
     return idx, bh, bw
 
 
@@ -148,7 +185,7 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
     gr, gc = grid_shape(h, w)
     if img.ndim == 3:
         gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
-        r, g, b = cv2.split(img.astype(np.float32))
+        r, g, b = (c.astype(np.float32) for c in cv2.split(img))
         o1 = r - g
         o2 = 0.5 * (r + g) - b
         sat = cv2.max(cv2.max(r, g), b) - cv2.min(cv2.min(r, g), b)
@@ -165,20 +202,24 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
     band1 = cv2.absdiff(g07, g15)  # fine band: strands and sensor noise
     band2 = cv2.absdiff(g15, g30)  # mid band: strands, edges; little noise
     codes = _lbp8(gray)
-    bh, bw = (h // BLOCK), (w // BLOCK)
+    bidx10, bh, bw = _block_index(h, w)
     hc, wc = bh * BLOCK, bw * BLOCK
-    bidx, _, _ = _block_index(h, w)
-    lbp_hist = np.bincount((bidx * 10 + codes[:hc, :wc]).ravel(), minlength=bh * bw * 10)
-    lbp_hist = lbp_hist.reshape(bh, bw, 10).astype(np.float32) / (BLOCK * BLOCK)
-    block = np.dstack([
-        cv2.resize(np.ascontiguousarray(x[:hc, :wc]), (bw, bh), interpolation=cv2.INTER_AREA)
-        for x in (gf, gf * gf, o1, o2, sat, gx * gx, gy * gy, gx * gy, hp, band1, band2)
-    ] + [lbp_hist])
+    # the block image (bh, bw, 21): 11 maps' 3 x 3 block means (float32, as INTER_AREA
+    # computes them) and the 10-bin LBP histogram of each block, written straight into the
+    # buffer of its summed-area table (float64)
+    maps = (gf, cv2.multiply(gf, gf), o1, o2, sat, cv2.multiply(gx, gx), cv2.multiply(gy, gy),
+            cv2.multiply(gx, gy), hp, band1, band2)
+    cs = np.zeros((bh + 1, bw + 1, len(maps) + 10), np.float64)
+    cs[1:, 1:, :len(maps)] = cv2.merge(
+        [cv2.resize(x[:hc, :wc], (bw, bh), interpolation=cv2.INTER_AREA) for x in maps])
+    lbp_hist = np.bincount((bidx10 + codes[:hc, :wc]).ravel(), minlength=bh * bw * 10)
+    cs[1:, 1:, len(maps):] = (lbp_hist.reshape(bh, bw, 10).astype(np.float32)
+                              / np.float32(BLOCK * BLOCK))
+    _integral_into(cs)
     kb, sb = M // BLOCK, S // BLOCK
-    cs = _integral(block)
-    P = _box_means(cs, kb, sb, 0, gr, gc).reshape(gr * gc, -1)
+    P = _box_means(cs, kb, sb, 0, gr, gc)
     # context window: 36 x 36 centred on the patch (blocks -4 .. +8 around the patch's first)
-    C = _box_means(cs, 3 * kb, sb, -kb, gr, gc).reshape(gr * gc, -1)
+    C = _box_means(cs, 3 * kb, sb, -kb, gr, gc)
 
     def stats(X):
         mean_i = X[:, 0]
@@ -192,8 +233,7 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
     pm, ps, po1, po2, psat, pe, pcoh, pphi2, ptex = stats(P)
     # frame statistics over the patches: noise floor of the texture bands (their lower
     # quartile: smooth sky and surfaces) and the grey level's median and spread
-    nb1 = float(np.percentile(P[:, 9], 25))
-    nb2 = float(np.percentile(P[:, 10], 25))
+    nb1, nb2 = (float(q) for q in np.percentile(P[:, 9:11], 25, axis=0))
     q1, fmed, q3 = np.percentile(pm, [25, 50, 75])
     fiqr = float(q3 - q1)
     cm, cs, co1, co2, csat, ce, ccoh, _, _ = stats(C)
@@ -256,6 +296,9 @@ def _lbp8_lut() -> np.ndarray:
     return np.where(trans <= 2, b.sum(axis=1), 9).astype(np.uint8)
 
 
+_LBP_NEIGHBOURS = ((0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0), (1, 1))
+
+
 def _lbp8(gray: np.ndarray) -> np.ndarray:
     """Rotation-invariant uniform LBP with the 8 neighbours of the 3 × 3 square (no
     interpolation; border pixels compare with the replicated border)."""
@@ -263,10 +306,11 @@ def _lbp8(gray: np.ndarray) -> np.ndarray:
     h, w = gray.shape
     c = p[1:h + 1, 1:w + 1]
     code = np.zeros((h, w), np.uint8)
-    for k, (dy, dx) in enumerate(((0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0),
-                                  (1, 1))):
-        code |= (p[1 + dy:h + 1 + dy, 1 + dx:w + 1 + dx] >= c).astype(np.uint8) << k
-    return _lbp8_lut()[code]
+    for k, (dy, dx) in enumerate(_LBP_NEIGHBOURS):
+        bit = cv2.compare(p[1 + dy:h + 1 + dy, 1 + dx:w + 1 + dx], c, cv2.CMP_GE)  # 0 / 255
+        np.bitwise_and(bit, np.uint8(1 << k), out=bit)
+        np.bitwise_or(code, bit, out=code)
+    return cv2.LUT(code, _lbp8_lut())
 
 
 def _grid_sample(z: np.ndarray, r: np.ndarray, c: np.ndarray, fill: float) -> np.ndarray:
