@@ -185,10 +185,13 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
     gr, gc = grid_shape(h, w)
     if img.ndim == 3:
         gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
-        r, g, b = (c.astype(np.float32) for c in cv2.split(img))
-        o1 = r - g
-        o2 = 0.5 * (r + g) - b
-        sat = cv2.max(cv2.max(r, g), b) - cv2.min(cv2.min(r, g), b)
+        # from the uint8 channels: every value is exact in float32 (integers and halves)
+        r, g, b = cv2.split(img)
+        o1 = cv2.subtract(r, g, dtype=cv2.CV_32F)
+        o2 = cv2.subtract(cv2.add(r, g, dtype=cv2.CV_32F) * np.float32(0.5), b,
+                          dtype=cv2.CV_32F)
+        sat = cv2.subtract(cv2.max(cv2.max(r, g), b), cv2.min(cv2.min(r, g), b))
+        sat = sat.astype(np.float32)
     else:
         gray = img
         o1 = o2 = sat = np.zeros((h, w), np.float32)
@@ -233,8 +236,10 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
     pm, ps, po1, po2, psat, pe, pcoh, pphi2, ptex = stats(P)
     # frame statistics over the patches: noise floor of the texture bands (their lower
     # quartile: smooth sky and surfaces) and the grey level's median and spread
-    nb1, nb2 = (float(q) for q in np.percentile(P[:, 9:11], 25, axis=0))
-    q1, fmed, q3 = np.percentile(pm, [25, 50, 75])
+    # (one percentile call over the three columns: each column's as if alone)
+    qs = np.percentile(np.column_stack([P[:, 9], P[:, 10], pm]), [25, 50, 75], axis=0)
+    nb1, nb2 = float(qs[0, 0]), float(qs[0, 1])
+    q1, fmed, q3 = qs[:, 2]
     fiqr = float(q3 - q1)
     cm, cs, co1, co2, csat, ce, ccoh, _, _ = stats(C)
     # Hessian ridge response on the half-resolution grey image
@@ -251,12 +256,13 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
         bxy = (hxy[idx] * wts).sum(0)
         tr, det_root = a + c, np.sqrt(((a - c) * 0.5) ** 2 + bxy * bxy)
         l1, l2 = tr * 0.5 + det_root, tr * 0.5 - det_root
-        big = np.where(np.abs(l1) >= np.abs(l2), l1, l2)
-        small = np.where(np.abs(l1) >= np.abs(l2), l2, l1)
+        first = np.abs(l1) >= np.abs(l2)
+        big = np.where(first, l1, l2)
+        small = np.where(first, l2, l1)
         nrm = sg * sg / 255.0
         hfeat += [big * nrm, np.abs(small) * nrm]
         ang = 0.5 * np.arctan2(2 * bxy, a - c)  # direction of the l1 eigenvector (across)
-        ang = np.where(np.abs(l1) >= np.abs(l2), ang, ang + 0.5 * np.pi)
+        ang = np.where(first, ang, ang + 0.5 * np.pi)
         val = np.abs(big) * nrm
         if best_val is None:
             best_val, best_ang = val, ang
@@ -268,7 +274,7 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
     # also across the bar: agreement = cos 2(phi - ang)
     agree = np.cos(pphi2 - 2 * best_ang)
     cen = grid_centres_uv(h, w)
-    feats = np.column_stack([
+    cols = [
         pm / 255.0, ps / 64.0, po1 / 255.0, po2 / 255.0, psat / 255.0, pe / 8.0, pcoh,
         np.cos(pphi2), np.sin(pphi2), np.log1p(ptex) / 3.0,
         cm / 255.0, cs / 64.0, co1 / 255.0, co2 / 255.0, csat / 255.0, ce / 8.0, ccoh,
@@ -282,7 +288,10 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
         # relative to the frame: the sensor noise, exposure and contrast vary per frame
         np.log((P[:, 9] + 0.1) / (nb1 + 0.1)), np.log((P[:, 10] + 0.1) / (nb2 + 0.1)),
         (pm - fmed) / (fiqr + 8.0), ps / (fiqr + 8.0),
-    ]).astype(np.float32)
+    ]
+    feats = np.empty((len(cen), len(cols)), np.float32)  # each column rounded to float32
+    for k, col in enumerate(cols):
+        feats[:, k] = col
     along = np.column_stack([-np.sin(best_ang), np.cos(best_ang)])  # ridge direction (du, dv)
     return feats, {"ridge_dir": along, "gray": gray}
 
