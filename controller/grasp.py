@@ -17,7 +17,14 @@ The servo runs in feature space: the task Jacobian is the interaction matrix of 
 (:mod:`controller.servo`) times the camera's frame Jacobian (Pinocchio, LOCAL, CV convention),
 plus two rows that keep the optical axis at its start direction (the wire stays parallel to
 the image plane, as a seated wire must), solved by damped least squares within the joint
-position and velocity limits (:mod:`controller.ik`).  The depth is the distance to the wire's
+position and velocity limits (:mod:`controller.ik`).  A joint can also be stopped well inside
+its range by a stop the arm model does not know (the palm against the forearm): the controller
+integrates the velocities it sends into the commanded position, and a joint that falls
+``blocked_lag_rad`` behind it is taken as blocked that way: it may not move further into the
+stop, its command is drawn back to just ahead of it, and when the task (as many rows as servo
+joints) cannot be done in full without it, the free joints do λ, θ and the depth first and as
+much of the tilt as they have left (rather than the task scaled down towards a standstill, or a
+motion planned for a joint that does not move).  The depth is the distance to the wire's
 axis: the oracle's, or, when a detector drives, the gripper's rangefinders' (the nearest beam
 that hits, plus a wire radius: :class:`controller.loop.DepthFromRange`); while no beam sees the
 wire the depth is held and ``nominal_depth_m`` stands in for it in the interaction matrix.
@@ -41,6 +48,22 @@ __all__ = ["GraspState", "GraspController", "Transition", "Features", "CLOSED_ON
 
 CLOSED_ON_NOTHING = "closed on nothing"  # the clamp went past the wire's stop
 NOT_SEATED = "not seated"  # the clamp closed on the wire but the grasp was not confirmed
+
+
+def _prioritised(J: np.ndarray, v: np.ndarray, n_first: int = 3) -> tuple[np.ndarray,
+                                                                           np.ndarray]:
+    """A square task (n, n) for the n columns of ``J`` (m, n), n < m: the first ``n_first`` rows
+    (or the first n), then the combinations of the remaining rows that move most in what the
+    first leave free (the leading singular directions of their Jacobian in that null space)."""
+    m, n = J.shape
+    k = min(n_first, n)
+    J1, v1 = J[:k], v[:k]
+    if k == n:
+        return J1, v1
+    N = np.eye(n) - np.linalg.pinv(J1) @ J1
+    U, _, _ = np.linalg.svd(J[k:] @ N, full_matrices=False)
+    Ur = U[:, :n - k]
+    return np.vstack([J1, Ur.T @ J[k:]]), np.concatenate([v1, Ur.T @ v[k:]])
 
 
 class GraspState(enum.Enum):
@@ -112,6 +135,13 @@ class GraspController:
     align_progress_px: float = 1.0  # ... counts as progress when it drops by this much
     retreat_margin_m: float = 0.01  # ALIGN backs off first when nearer than align_depth - this
     retreat_progress_m: float = 0.003  # a back-off that gains less than this is not headway
+    # A joint whose commanded position (the integral of the velocities sent) runs this far ahead
+    # of where it is has met a stop the arm model does not know (the palm against the forearm,
+    # well inside the wrist's range): its actuator is at its force limit.  Moving 0.05 rad/s
+    # behind a saturated 8 N m wrist servo (kp 200) lags 0.04 rad; free motion lags < 0.03.
+    blocked_lag_rad: float = 0.06
+    blocked_hold_rad: float = 0.02  # a blocked joint's command is drawn back to this far ahead
+    blocked_release_rad: float = 0.01  # ... and it is free again once it lags less than this
     transitions: list[Transition] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -132,6 +162,9 @@ class GraspController:
         self._retreat: tuple[float, float] | None = None
         self._retreat_blocked = False
         self._servo = np.array([self.arm.q_index[j] for j in SERVO_JOINTS])
+        self._q_cmd: np.ndarray | None = None  # the position the joints are commanded to
+        self._lag = np.zeros(len(self._servo))  # commanded minus measured (servo joints)
+        self._blocked = np.zeros(len(self._servo), dtype=int)  # +1/-1: stopped that way
         self._clamp = self.arm.q_index["clamp"]
         self._f = self.arm.intrinsics.f
 
@@ -161,13 +194,58 @@ class GraspController:
         else:
             self._go(GraspState.ABORT, t, f"{detail}; no retries left")
 
-    def _solve(self, q: np.ndarray, Js: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def _track_commands(self, q: np.ndarray) -> None:
+        """Compare where the servo joints are with where they were commanded to be, and mark a
+        joint that falls ``blocked_lag_rad`` behind as blocked in that direction (until its lag
+        drops below ``blocked_release_rad``)."""
+        if self._q_cmd is None:
+            self._q_cmd = q.copy()
+        lag = self._q_cmd[self._servo] - q[self._servo]
+        self._lag = lag
+        release = np.abs(lag) < self.blocked_release_rad
+        release |= np.sign(lag) != self._blocked  # behind the other way: not that stop
+        self._blocked = np.where(release, 0, self._blocked)
+        self._blocked = np.where(np.abs(lag) > self.blocked_lag_rad, np.sign(lag).astype(int),
+                                 self._blocked)
+
+    def _commanded(self, qdot: np.ndarray) -> np.ndarray:
+        """Integrate the velocities sent (as the arm's position servos do: within the velocity
+        and position limits) into the commanded position."""
         a = self.arm
-        sol = solve_joint_velocities(Js, v, q[self._servo], a.lower[self._servo],
-                                     a.upper[self._servo],
-                                     a.velocity_limit[self._servo] * self.speed_fraction, self.dt)
+        v = np.clip(qdot, -a.velocity_limit, a.velocity_limit)
+        self._q_cmd = np.clip(self._q_cmd + v * self.dt, a.lower, a.upper)
+        return qdot
+
+    def _solve(self, q: np.ndarray, Js: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Joint velocities for the task ``Js qdot = v`` within the limits.  A blocked joint
+        (``_track_commands``) may not move further into its stop, so the others take over its
+        share of the task, and its command is drawn back to ``blocked_hold_rad`` ahead of it
+        (no wind-up for it to undo before it can move away from the stop)."""
+        a = self.arm
+        qs = q[self._servo]
+        lower = np.where(self._blocked < 0, np.maximum(a.lower[self._servo], qs),
+                         a.lower[self._servo])
+        upper = np.where(self._blocked > 0, np.minimum(a.upper[self._servo], qs),
+                         a.upper[self._servo])
+        vmax = a.velocity_limit[self._servo] * self.speed_fraction
+        sol = solve_joint_velocities(Js, v, qs, lower, upper, vmax, self.dt)
+        free = self._blocked == 0
+        if sol.task_scale < 1.0 and not free.all():
+            # the task has as many rows as the arm has servo joints: without the blocked ones it
+            # cannot be done in full, and scaling it down would stop the arm.  Do the rows in
+            # order (λ, θ, the depth), then as much of the tilt as the free joints have left
+            sol_free = solve_joint_velocities(*_prioritised(Js[:, free], v), qs[free],
+                                              lower[free], upper[free], vmax[free], self.dt)
+            qd = np.zeros(len(qs))
+            qd[free] = sol_free.qdot
+        else:
+            qd = sol.qdot
+        unwind = np.where(self._blocked != 0,
+                          self._blocked * np.maximum(np.abs(self._lag) - self.blocked_hold_rad,
+                                                     0.0), 0.0) / self.dt
         qdot = np.zeros(a.nv)
-        qdot[self._servo] = sol.qdot
+        vl = a.velocity_limit[self._servo]
+        qdot[self._servo] = np.clip(qd - unwind, -vl, vl)
         return qdot
 
     def _progress(self, t: float, cost: float | None) -> bool:
@@ -230,9 +308,15 @@ class GraspController:
         """Joint velocities for this frame (the clamp's included), and state updates.
 
         ``f.depth_m`` nan means the depth is unknown (no rangefinder sees the wire): the servo
-        then holds the depth, with ``nominal_depth_m`` in the interaction matrix.
+        then holds the depth, with ``nominal_depth_m`` in the interaction matrix.  The
+        velocities are taken to be applied for ``dt`` (they are integrated into the commanded
+        position that tells a blocked joint).
         """
         q = np.asarray(q, dtype=float)
+        self._track_commands(q)
+        return self._commanded(self._act(q, f, t))
+
+    def _act(self, q: np.ndarray, f: Features, t: float) -> np.ndarray:
         depth_known = bool(np.isfinite(f.depth_m))
         if not depth_known:
             f = Features(f.found, f.theta_deg, f.lambda_px, self.nominal_depth_m, f.fresh)

@@ -129,19 +129,43 @@ def test_a_clamp_that_stops_short_of_its_stop_is_not_seated(arm):
 
 def test_an_alignment_that_makes_no_progress_aborts_with_limit_reached(arm):
     ctl = controller(arm, align_stall_s=4.0)
-    q = arm.home_q
+    q = arm.home_q.copy()
     stuck = Features(True, 0.0, 30.0, 0.25)  # 30 px off, far enough not to back off first
     t = 0.0
     while ctl.state is GraspState.ALIGN and t < 10:
         qdot = ctl.act(q, stuck, t)
         if ctl.state is GraspState.ALIGN:
             assert np.abs(qdot).max() > 0  # it is trying
+        q = q + qdot * DT  # the arm follows; the line does not move
         t += DT
     assert ctl.state is GraspState.ABORT and ctl.limit_reached
     assert 4.0 < ctl.transitions[-1].time_s <= 4.0 + 2 * DT
     assert ctl.transitions[-1].reason.startswith("alignment stalled at lambda 30.0 px")
     np.testing.assert_array_equal(ctl.act(q, stuck, t), 0.0)
     assert _classify({"success": False}, ctl) == "limit reached"
+
+
+def test_a_joint_stopped_inside_its_range_is_left_out_and_the_others_align(arm):
+    # the palm against the forearm stops the wrist well inside its range: the arm model does
+    # not know that stop, but the wrist lags its commands; the other joints take over
+    ctl = controller(arm)
+    wp = arm.q_index["wrist_pitch"]
+    servo = [arm.q_index[j] for j in ("base_yaw", "shoulder_pitch", "elbow_pitch",
+                                      "wrist_roll")]
+    q = arm.home_q.copy()
+    commanded = q[wp]
+    t = 0.0
+    for k in range(40):
+        qdot = ctl.act(q, Features(True, 0.0, 30.0, 0.25), t)
+        commanded += qdot[wp] * DT
+        if k >= 10:  # found out within a few steps
+            assert abs(commanded - q[wp]) <= ctl.blocked_lag_rad  # no wind-up against it
+            assert abs(qdot[wp]) < 1e-9  # not pushed into the stop
+            assert np.abs(qdot[servo]).max() > 0.05  # the others still align
+        q = q + qdot * DT
+        q[wp] = arm.home_q[wp]  # the stop
+        t += DT
+    assert ctl.state is GraspState.ALIGN
 
 
 def test_an_alignment_that_keeps_improving_does_not_abort(arm):
