@@ -203,6 +203,35 @@ def band_evidence_vector(fit: BandFit, n_positives: int, shape) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- helpers
+# The band step works on arrays of a few to a few dozen elements, where the fixed cost of a
+# numpy call dominates; the helpers below give exactly the values of ``np.ptp``,
+# ``np.median``, ``np.average(weights=)`` and ``np.clip`` (same operations in the same order)
+# without their argument handling.
+def _ptp(x: np.ndarray) -> float:
+    """``np.ptp`` of a non-empty 1-D array."""
+    return float(x.max() - x.min())
+
+
+def _median(x: np.ndarray) -> float:
+    """``np.median`` of a non-empty 1-D float array without NaNs: the middle element of the
+    sorted values, or the mean of the two middle ones."""
+    s = np.sort(x)
+    k = len(s) // 2
+    if len(s) % 2:
+        return float(s[k])
+    return float((s[k - 1] + s[k]) / 2.0)
+
+
+def _average(y: np.ndarray, w: np.ndarray) -> float:
+    """``np.average(y, weights=w)``: Σ y·w / Σ w (numpy's own summation)."""
+    return float((y * w).sum() / w.sum())
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.clip`` of a (non-NaN) scalar."""
+    return min(max(x, lo), hi)
+
+
 def _normal(direction: np.ndarray) -> np.ndarray:
     return np.array([-direction[1], direction[0]])
 
@@ -276,11 +305,11 @@ def _grow_band(pts, point, direction, p: BandParams) -> np.ndarray:
     # contiguous group of offsets containing (or nearest to) 0
     o = np.sort(off[cand])
     start = int(np.argmin(np.abs(o)))
-    lo = hi = start
-    while lo > 0 and o[lo] - o[lo - 1] <= p.gap_px:
-        lo -= 1
-    while hi < len(o) - 1 and o[hi + 1] - o[hi] <= p.gap_px:
-        hi += 1
+    # the group reaches from the last gap > gap_px below ``start`` to the first one above
+    breaks = np.flatnonzero(np.diff(o) > p.gap_px)  # gap between o[b] and o[b + 1]
+    k = int(np.searchsorted(breaks, start))
+    lo = int(breaks[k - 1]) + 1 if k > 0 else 0
+    hi = int(breaks[k]) if k < len(breaks) else len(o) - 1
     return cand & (off >= o[lo] - 1e-9) & (off <= o[hi] + 1e-9)
 
 
@@ -291,12 +320,12 @@ def _slices(pts, w, band, point, direction, p: BandParams, shape, ignore, m: flo
     line; a slice is *complete* when its cross-section widened by one patch on each side lies
     inside the image and off the ``ignore`` mask (a slice cut by the border or the robot's own
     parts holds part of the band only, and its mid-point is biased)."""
-    q = pts[band]
+    d = pts[band] - point
     qw = w[band]
     n = _normal(direction)
-    t = (q - point) @ direction
-    o = (q - point) @ n
-    s = np.floor((t - t.min()) / p.slice_px).astype(np.int64)
+    t = d @ direction
+    o = d @ n
+    s = ((t - t.min()) / p.slice_px).astype(np.int64)  # t - t.min() >= 0: truncation = floor
     ns = int(s.max()) + 1
     lo = np.full(ns, np.inf)
     hi = np.full(ns, -np.inf)
@@ -305,8 +334,9 @@ def _slices(pts, w, band, point, direction, p: BandParams, shape, ignore, m: flo
     tw = np.bincount(s, weights=qw * t, minlength=ns)
     ww = np.bincount(s, weights=qw, minlength=ns)
     used = np.bincount(s, minlength=ns) > 0
-    ts = tw[used] / np.maximum(ww[used], 1e-12)
-    lo, hi, ww = lo[used], hi[used], ww[used]
+    if not used.all():
+        tw, lo, hi, ww = tw[used], lo[used], hi[used], ww[used]
+    ts = tw / np.maximum(ww, 1e-12)
     h, wd = shape
     # the cross-section widened by one patch, at the slice's middle and one patch either way
     dt = np.array([-m, 0.0, m])
@@ -325,14 +355,18 @@ def _slices(pts, w, band, point, direction, p: BandParams, shape, ignore, m: flo
 
 def _robust_wls(x, y, w):
     """y = a + b x by weighted least squares with one round of outlier rejection."""
-    if len(x) < 2 or np.ptp(x) < 1e-6:
-        return float(np.average(y, weights=w)), 0.0
+    if len(x) < 2 or _ptp(x) < 1e-6:
+        return _average(y, w), 0.0
     a, b = _wls_line(x, y, w)
-    res = y - (a + b * x)
-    mad = np.median(np.abs(res)) + 1.0
-    good = np.abs(res) <= 3.0 * mad + 2.0
-    if good.sum() >= 2 and np.ptp(x[good]) > 1e-6:
-        a, b = _wls_line(x[good], y[good], w[good])
+    ares = np.abs(y - (a + b * x))
+    mad = _median(ares) + 1.0
+    good = ares <= 3.0 * mad + 2.0
+    if good.all():  # nothing rejected: the same fit
+        return a, b
+    if np.count_nonzero(good) >= 2:
+        xg = x[good]
+        if _ptp(xg) > 1e-6:
+            a, b = _wls_line(xg, y[good], w[good])
     return a, b
 
 
@@ -345,20 +379,22 @@ def _centre_line(pts, w, band, point, direction, p: BandParams, shape, ignore, m
     ts, lo, hi, ww, complete = _slices(pts, w, band, point, direction, p, shape, ignore, m)
     # complete slices only when they span most of the band (a few close together would
     # make the angle unstable)
-    span_all = float(np.ptp(ts)) if len(ts) > 1 else 0.0
-    span_c = float(np.ptp(ts[complete])) if complete.sum() > 1 else 0.0
-    use = complete if span_c >= 0.5 * span_all and complete.sum() >= 2 else \
-        np.ones(len(ts), dtype=bool)
-    a, b = _robust_wls(ts[use], 0.5 * (lo[use] + hi[use]), ww[use])
-    b = float(np.clip(b, -p.max_turn, p.max_turn))
+    n_complete = int(np.count_nonzero(complete))
+    span_all = _ptp(ts) if len(ts) > 1 else 0.0
+    span_c = _ptp(ts[complete]) if n_complete > 1 else 0.0
+    if span_c >= 0.5 * span_all and n_complete >= 2 and n_complete < len(ts):
+        ts, lo, hi, ww = ts[complete], lo[complete], hi[complete], ww[complete]
+    a, b = _robust_wls(ts, 0.5 * (lo + hi), ww)
+    b = float(_clip(b, -p.max_turn, p.max_turn))
     n = _normal(direction)
     new_dir = _canon(direction + b * n)
     new_point = point + a * n
     # the band's edges, symmetric about the new centre line: the width may change along the
     # wire (perspective) but slowly, |d(half-width)/dt| <= max_divergence
-    w0, g2 = _robust_wls(ts[use], hi[use] - lo[use], ww[use])
-    g = float(np.clip(0.5 * g2, -p.max_divergence, p.max_divergence))
-    w0 = float(np.average(hi[use] - lo[use] - 2 * g * ts[use], weights=ww[use]))
+    width = hi - lo
+    w0, g2 = _robust_wls(ts, width, ww)
+    g = float(_clip(0.5 * g2, -p.max_divergence, p.max_divergence))
+    w0 = _average(width - 2 * g * ts, ww)
     return new_point, new_dir, (-0.5 * w0, -g, 0.5 * w0, g)
 
 
@@ -397,13 +433,14 @@ def _coverage(pts_band, point, direction, shape, ignore, m: float) -> tuple[floa
     if len(pts_band) == 0:
         return 0.0, 0.0, len(t_vis) * 4.0
     tb = (pts_band - point) @ direction
-    length = float(np.ptp(tb)) + m if len(tb) else 0.0
+    length = _ptp(tb) + m if len(tb) else 0.0
     if not len(t_vis):
         return 0.0, length, 0.0
     tb_sorted = np.sort(tb)
     idx = np.searchsorted(tb_sorted, t_vis)
-    left = np.abs(t_vis - tb_sorted[np.clip(idx - 1, 0, len(tb_sorted) - 1)])
-    right = np.abs(tb_sorted[np.clip(idx, 0, len(tb_sorted) - 1)] - t_vis)
+    last = len(tb_sorted) - 1
+    left = np.abs(t_vis - tb_sorted[np.minimum(np.maximum(idx - 1, 0), last)])
+    right = np.abs(tb_sorted[np.minimum(idx, last)] - t_vis)
     near = np.minimum(left, right) <= m  # a sample within a patch's reach of a band patch
     return float(near.mean()), length, len(t_vis) * 4.0
 
@@ -487,8 +524,8 @@ def refine_with_edges(image, point, direction, band_edges, t_range, p: BandParam
         nc += 1
     valid = (mapu >= 0) & (mapu <= w - 1) & (mapv >= 0) & (mapv <= h - 1)
     if ignore is not None:
-        ui = np.clip(np.rint(mapu).astype(np.int32), 0, w - 1)
-        vi = np.clip(np.rint(mapv).astype(np.int32), 0, h - 1)
+        ui = np.minimum(np.maximum(np.rint(mapu).astype(np.int32), 0), w - 1)
+        vi = np.minimum(np.maximum(np.rint(mapv).astype(np.int32), 0), h - 1)
         valid &= ~ignore[vi, ui]
     cnt = valid.reshape(nch, cl, n_off).sum(axis=1)
     prof = (strip * valid[..., None]).reshape(nch, cl, n_off, nc).sum(axis=1)
@@ -503,6 +540,7 @@ def refine_with_edges(image, point, direction, band_edges, t_range, p: BandParam
     step = (Q[:, e + st] - 2 * Q[:, e] + Q[:, e - st]) / st  # (nch, ne, nc)
     okst = (F[:, e + st] - F[:, e - st]) == 0  # (nch, ne)
     step *= okst[..., None]
+    tables = _shear_tables(step, okst)  # shared by the four slope searches below
     edge_pos = oo[e] - 0.5
     # slope search: the range grows as the band gets shorter (its angle is less certain), the
     # step keeps the ends of the strip within a quarter pixel; coarse, then fine
@@ -522,7 +560,7 @@ def refine_with_edges(image, point, direction, band_edges, t_range, p: BandParam
         centre, half, stp = base_slope, rng_sl, 4 * fine
         for _ in range(2):
             slopes = centre + np.arange(-half, half + 1e-12, stp)
-            S, support = _sheared_sum(step, okst, tc - tm, slopes, cols)  # (ns, ncols)
+            S, support = _sheared_sum(tables, tc - tm, slopes, cols)  # (ns, ncols)
             Sw = np.where(wcol[None, :], S, -1.0)
             k = int(np.argmax(Sw))
             s_i, j = divmod(k, len(cols))
@@ -571,21 +609,35 @@ def refine_with_edges(image, point, direction, band_edges, t_range, p: BandParam
     }
 
 
-def _sheared_sum(step: np.ndarray, ok: np.ndarray, tc: np.ndarray, slopes: np.ndarray,
-                 cols: np.ndarray):
-    """For each slope s and edge index o in ``cols``: Σ_c |Σ_k step[k](o + s·tc[k])| (linear
-    interpolation along the offsets) and the number of chunks with a valid step there."""
+def _shear_tables(step: np.ndarray, ok: np.ndarray):
+    """The per-strip tables :func:`_sheared_sum` interpolates from, flattened over (chunk,
+    edge index) so that one index array gathers them: the steps ``step[c, e]``, their
+    differences ``step[c, e + 1] − step[c, e]`` and ``ok[c, e] & ok[c, e + 1]`` (the last
+    column of the two pairwise tables is padding, never used)."""
     nch, ne, nc = step.shape
+    diff = np.zeros_like(step)
+    np.subtract(step[:, 1:], step[:, :-1], out=diff[:, :-1])
+    okpair = np.zeros((nch, ne), dtype=bool)
+    np.logical_and(ok[:, :-1], ok[:, 1:], out=okpair[:, :-1])
+    return (step.reshape(nch * ne, nc), diff.reshape(nch * ne, nc), okpair.reshape(-1),
+            nch, ne)
+
+
+def _sheared_sum(tables, tc: np.ndarray, slopes: np.ndarray, cols: np.ndarray):
+    """For each slope s and edge index o in ``cols``: Σ_c |Σ_k step[k](o + s·tc[k])| (linear
+    interpolation along the offsets) and the number of chunks with a valid step there
+    (``tables``: :func:`_shear_tables` of the step profiles and their validity)."""
+    step, diff, okpair, nch, ne = tables
     shift = slopes[:, None] * tc[None, :]  # (ns, nch)
     pos = cols[None, None, :] + shift[:, :, None]  # (ns, nch, ncols)
     i0 = np.floor(pos).astype(np.int64)
     fr = (pos - i0)[..., None]
     inside = (i0 >= 0) & (i0 + 1 < ne)
-    np.clip(i0, 0, ne - 2, out=i0)
-    rows = np.arange(nch)[None, :, None]
-    a0 = step[rows, i0]
-    vals = a0 + fr * (step[rows, i0 + 1] - a0)  # (ns, nch, ncols, nc)
-    good = inside & ok[rows, i0] & ok[rows, i0 + 1]
+    np.minimum(np.maximum(i0, 0, out=i0), ne - 2, out=i0)
+    i0 += (np.arange(nch) * ne)[None, :, None]  # flat (chunk, edge) index
+    vals = step.take(i0, axis=0)
+    vals += fr * diff.take(i0, axis=0)  # (ns, nch, ncols, nc)
+    good = inside & okpair.take(i0)
     vals *= good[..., None]
     return np.abs(vals.sum(axis=1)).sum(axis=2), good.sum(axis=1)
 
@@ -594,12 +646,12 @@ def _subpixel(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """Parabolic sub-pixel offset of the peaks ``a[c, idx[c]]`` (0 at the borders)."""
     n = a.shape[1]
     r = np.arange(a.shape[0])
-    i0 = np.clip(idx - 1, 0, n - 1)
-    i2 = np.clip(idx + 1, 0, n - 1)
+    i0 = np.maximum(idx - 1, 0)
+    i2 = np.minimum(idx + 1, n - 1)
     y0, y1, y2 = a[r, i0], a[r, idx], a[r, i2]
     den = y0 - 2 * y1 + y2
     off = np.where(np.abs(den) > 1e-9, 0.5 * (y0 - y2) / np.where(den == 0, 1, den), 0.0)
-    off = np.where((idx > 0) & (idx < n - 1), np.clip(off, -0.5, 0.5), 0.0)
+    off = np.where((idx > 0) & (idx < n - 1), np.minimum(np.maximum(off, -0.5), 0.5), 0.0)
     return off
 
 
@@ -735,20 +787,22 @@ def band_hypotheses(centres_uv, shape, *, weights=None, gray=None, ignore=None, 
     # near-duplicates (seeds that grew into the same band) are dropped: a hypothesis is new
     # when its line differs from every better one by more than dup_angle_deg or dup_offset_px
     # (at the better one's band middle) or it shares less than half of its patches
-    uniq = []
+    uniq, mids = [], []
     for c in cands:
         dup = False
-        for u in uniq:
+        for u, q in zip(uniq, mids):
             ang = math.degrees(math.acos(min(1.0, abs(float(c[2] @ u[2])))))
-            tmid = float(np.mean((pts[u[3]] - u[1]) @ u[2]))
-            q = u[1] + tmid * u[2]
             off = abs(float((q - c[1]) @ _normal(c[2])))
             if ang <= p.dup_angle_deg and off <= p.dup_offset_px:
                 dup = True
                 break
         if not dup:
             uniq.append(c)
+            mids.append(c[1] + float(np.mean((pts[c[3]] - c[1]) @ c[2])) * c[2])
     cands = uniq
+    if gray is not None:
+        # converted once here rather than in every refine_with_edges call (same values)
+        gray = np.ascontiguousarray(gray, dtype=np.float32)
     out = []
     for k, (_, point, direction, band, cov, length, vis, edges) in enumerate(cands):
         off = (pts[band] - point) @ _normal(direction)
@@ -756,7 +810,7 @@ def band_hypotheses(centres_uv, shape, *, weights=None, gray=None, ignore=None, 
         tb = (pts[band] - point) @ direction
         extra = {}
         if gray is not None and edges is not None and (n_refine is None or k < n_refine):
-            r = refine_with_edges(np.asarray(gray), point, direction, edges,
+            r = refine_with_edges(gray, point, direction, edges,
                                   (float(tb.min()) - m / 2, float(tb.max()) + m / 2), p,
                                   ignore)
             if r.get("ok"):
