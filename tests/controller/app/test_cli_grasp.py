@@ -20,12 +20,12 @@ def run(cli, tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_ahsl_in_the_loop_writes_rows_and_their_summary(run):
+def test_the_default_detector_in_the_loop_writes_rows_and_their_summary(run):
     p, out = run
     assert p.returncode == 0, p.stderr
     s = json.loads((out / "s.json").read_text())
     assert json.loads((out / "report" / "summary.json").read_text()) == s
-    assert s["episodes"] == 2 and s["source"]["method"] == "ahsl"
+    assert s["episodes"] == 2 and s["source"]["method"] == "ahsl-plus"  # the default
     with (out / "report" / "episodes.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["seed"] for r in rows] == ["7", "8"] and [r["set"] for r in rows] == ["A", "B"]
@@ -37,10 +37,9 @@ def test_ahsl_in_the_loop_writes_rows_and_their_summary(run):
             statistics.median(float(r["time_to_grasp_s"]) for r in won))
     for r in rows:
         assert r["reason"] in REASONS and (r["reason"] == "grasped") == (r["success"] == "1")
-        assert 0.5 < float(r["found_rate"]) <= 1.0  # AHSL sees the wire on most frames
-    # measured: both seeds grasped with the bundled model (README); one may fail on another
-    # machine's floating point, not both
-    assert s["successes"] >= 1, rows
+        assert 0.9 < float(r["found_rate"]) <= 1.0  # ahsl-plus sees the wire on most frames
+    # what the loop achieves with the bundled model: both grasped (README: 200 episodes)
+    assert s["successes"] == 2, rows
     # the command prints the same figures
     assert f"{s['success_rate']:.3f}" in p.stdout
     assert "by set: " + ", ".join(f"{r['set']} {int(r['success'])}/1" for r in rows) in p.stdout
