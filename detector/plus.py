@@ -103,7 +103,9 @@ class MLPArrays:
 
     def logit(self, X: np.ndarray) -> np.ndarray:
         """(K,) output logits of raw inputs X (K, d)."""
-        h = (np.asarray(X, np.float64) - self.mean) / self.scale
+        h = np.array(X, np.float64)  # a copy, standardised in place
+        h -= self.mean
+        h /= self.scale
         for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
             h = h @ w
             h += b
@@ -218,34 +220,53 @@ class TreeEnsembleArrays:
         return cls(feat, thr, left, right, leaf, val, base, depth, int(n_features))
 
     def _flat(self):
-        """Flattened traversal tables (cached): leaves loop onto themselves."""
+        """Flattened traversal tables (cached), all trees in one array of T·n nodes.
+
+        Each tree is renumbered breadth first so that a split node's two children are
+        neighbours (right = left + 1): one step is ``node = left_plus1[node] - go_left``.
+        A leaf has threshold NaN (``x <= NaN`` is never true) and ``left_plus1`` its own
+        index, so it stays put; a NaN input goes right at a split, as in the padded tables.
+        """
         cache = self.__dict__.get("_flat_cache")
         if cache is None:
             T, n = self.feature.shape
-            base = (np.arange(T) * n)[:, None]
-            leaf = self.leaf
-            own = np.arange(n)[None, :] + base
-            left = np.where(leaf, own, self.left + base).ravel()
-            right = np.where(leaf, own, self.right + base).ravel()
-            thr = np.where(leaf, np.inf, self.threshold).ravel()
-            feat = np.where(leaf, 0, self.feature).ravel()
-            cache = (feat, thr, left, right, self.value.ravel(), (np.arange(T) * n))
+            feat = np.zeros(T * n, np.intp)
+            thr = np.full(T * n, np.nan)
+            left_plus1 = np.arange(T * n, dtype=np.intp)
+            value = np.zeros(T * n)
+            for t in range(T):
+                order, new_id = [0], {0: 0}  # breadth first from the root
+                for old in order:  # (grows while iterated)
+                    if not self.leaf[t, old]:
+                        for child in (self.left[t, old], self.right[t, old]):
+                            new_id[int(child)] = len(order)
+                            order.append(int(child))
+                for old in order:
+                    k = t * n + new_id[old]
+                    value[k] = self.value[t, old]
+                    if not self.leaf[t, old]:
+                        feat[k] = self.feature[t, old]
+                        thr[k] = self.threshold[t, old]
+                        left_plus1[k] = t * n + new_id[int(self.left[t, old])] + 1
+            cache = (feat, thr, left_plus1, value, np.arange(T) * n)
             object.__setattr__(self, "_flat_cache", cache)
         return cache
 
     def logit(self, X: np.ndarray) -> np.ndarray:
-        """(K,) raw predictions (log-odds) of X (K, d), all trees at once."""
+        """(K,) raw predictions (log-odds) of X (K, d), all trees at once: every (sample,
+        tree) pair descends one level per step (the deepest leaf bounds the steps)."""
         X = np.ascontiguousarray(X, np.float64)
         K, d = X.shape
         if K == 0:
             return np.zeros(0)
-        feat, thr, left, right, value, roots = self._flat()
+        feat, thr, left_plus1, value, roots = self._flat()
         xf = X.ravel()
         rowoff = (np.arange(K) * d)[:, None]
         node = np.broadcast_to(roots[None, :], (K, len(roots))).copy()
         for _ in range(self.depth):
-            go = xf[rowoff + feat[node]] <= thr[node]
-            node = np.where(go, left[node], right[node])
+            go_left = xf[rowoff + feat[node]] <= thr[node]
+            node = left_plus1[node]
+            node -= go_left
         return value[node].sum(axis=1) + self.baseline
 
     def to_arrays(self, prefix: str) -> dict:
@@ -384,17 +405,18 @@ class AhslPlus:
         if ignore is not None:
             valid = ~points_on_mask(ignore, cen, (h, w))
         z = self.stage1.logit(feats)
-        if self.stage2 is not None:
+        if isinstance(self.stage2, TreeEnsembleArrays):
+            # the tree stage scores the candidate patches only: their context alone
+            cand = np.flatnonzero(valid & (z > _logit(self.params.candidate_threshold)))
+            ctx = context_features(z, extras["ridge_dir"], grid_shape(h, w), valid=valid,
+                                   values=feats[:, _VALUE_IDX], rows=cand)
+            z2 = np.full(len(z), -30.0)
+            z2[cand] = self.stage2.logit(np.concatenate([feats[cand], ctx], axis=1))
+            z = z2
+        elif self.stage2 is not None:
             ctx = context_features(z, extras["ridge_dir"], grid_shape(h, w), valid=valid,
                                    values=feats[:, _VALUE_IDX])
-            X2 = np.concatenate([feats, ctx], axis=1)
-            if isinstance(self.stage2, TreeEnsembleArrays):
-                cand = valid & (z > _logit(self.params.candidate_threshold))
-                z2 = np.full(len(z), -30.0)
-                z2[cand] = self.stage2.logit(X2[cand])
-                z = z2
-            else:
-                z = self.stage2.logit(X2)
+            z = self.stage2.logit(np.concatenate([feats, ctx], axis=1))
         extras["image"] = img
         return _sigmoid(z), valid, extras
 

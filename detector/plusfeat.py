@@ -332,9 +332,46 @@ def _grid_sample(z: np.ndarray, r: np.ndarray, c: np.ndarray, fill: float) -> np
     return out
 
 
+# The neighbours :func:`context_features` reads, as (steps along the ridge, steps across):
+# along ±1..±6, then across ±1..±3.  Its score columns are sums over these rows (in the
+# order written there); the value columns read rows _VAL_ROWS (across ±1, ±2, along ±1).
+_CTX_ALONG = (1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6, -6)
+_CTX_ACROSS = (1, -1, 2, -2, 3, -3)
+_CTX_KA = np.array(_CTX_ALONG + (0,) * len(_CTX_ACROSS), np.float64)[:, None]
+_CTX_KC = np.array((0.0,) * len(_CTX_ALONG) + _CTX_ACROSS, np.float64)[:, None]
+_VAL_ROWS = np.array([12, 13, 14, 15, 0, 1])
+
+
+@functools.lru_cache(maxsize=8)
+def _grid_rc(gr: int, gc: int) -> tuple[np.ndarray, np.ndarray]:
+    """(row, col) of every patch of a gr × gc grid, row-major (the patch order)."""
+    rr, cc = np.divmod(np.arange(gr * gc), gc)
+    rr.setflags(write=False)
+    cc.setflags(write=False)
+    return rr, cc
+
+
+def _neighbour_index(rr, cc, du, dv, gr: int, gc: int):
+    """Flat grid indices (K, n) of the neighbours (``_CTX_KA``, ``_CTX_KC``) of the patches
+    at (rr, cc) with ridge directions (du, dv), rounded to the nearest patch as
+    :func:`_grid_sample` does; positions off the grid get index gr·gc (the fill slot).
+    Also the clipped indices (2, n) of the ±1-step along-neighbours (for their ridges)."""
+    r = rr + _CTX_KA * dv + _CTX_KC * du  # the same sums as _grid_sample's callers form
+    c = cc + _CTX_KA * du - _CTX_KC * dv
+    ri = np.rint(r).astype(np.intp)
+    ci = np.rint(c).astype(np.intp)
+    flat = ri * gc + ci
+    off = (ri < 0) | (ri >= gr) | (ci < 0) | (ci >= gc)
+    flat[off] = gr * gc
+    np.clip(ri[:2], 0, gr - 1, out=ri[:2])
+    np.clip(ci[:2], 0, gc - 1, out=ci[:2])
+    return flat, ri[:2] * gc + ci[:2]
+
+
 def context_features(z: np.ndarray, ridge_dir: np.ndarray, grid: tuple[int, int],
                      valid: np.ndarray | None = None, fill: float = -4.0,
-                     values: np.ndarray | None = None) -> np.ndarray:
+                     values: np.ndarray | None = None,
+                     rows: np.ndarray | None = None) -> np.ndarray:
     """Second-stage context (N, len(CONTEXT_NAMES)) from first-stage logits ``z`` (N,).
 
     ``ridge_dir`` (N, 2): each patch's ridge direction (du, dv); ``valid`` (N,) bool: patches
@@ -342,56 +379,67 @@ def context_features(z: np.ndarray, ridge_dir: np.ndarray, grid: tuple[int, int]
     neighbours at ±1, ±2 grid steps (z_along_mean, z_along_min of the nearer pair's best
     side...), ±3..4 steps (z_along_far), across at ±2 (z_across); along_agree: the mean
     |cos| between the patch's ridge and its ±1-step along-neighbours' ridges.
+
+    ``rows``: the patches (indices or a bool mask) to return the context of (default all):
+    the rows of the full result, computed for those patches only.
+
+    All neighbours of all patches are read at once: one (K, n) array of flat grid indices
+    into the scores (and the values) padded with one fill slot for positions off the grid.
     """
     gr, gc = grid
+    n_all = gr * gc
     zz = np.where(valid, z, fill) if valid is not None else z
     Z = zz.reshape(gr, gc).astype(np.float32)
-    mean3 = cv2.blur(Z, (3, 3), borderType=cv2.BORDER_REPLICATE).ravel()
-    max3 = cv2.dilate(Z, np.ones((3, 3), np.uint8)).ravel()
-    mean5 = cv2.blur(Z, (5, 5), borderType=cv2.BORDER_REPLICATE).ravel()
-    rr, cc = np.divmod(np.arange(gr * gc), gc)
-    du, dv = ridge_dir[:, 0], ridge_dir[:, 1]
-    def at(k_along, k_across=0.0):
-        return _grid_sample(Z, rr + k_along * dv + k_across * du,
-                            cc + k_along * du - k_across * dv, fill)
-    a1p, a1m, a2p, a2m = at(1), at(-1), at(2), at(-2)
-    far = 0.25 * (at(3) + at(-3) + at(4) + at(-4))
-    farther = 0.25 * (at(5) + at(-5) + at(6) + at(-6))
-    along_mean = 0.25 * (a1p + a1m + a2p + a2m)
+    rr, cc = _grid_rc(gr, gc)
+    rd = ridge_dir  # the patches' own ridge directions (of the rows asked for)
+    if rows is not None:
+        rows = np.flatnonzero(rows) if np.asarray(rows).dtype == bool else np.asarray(rows)
+        rr, cc, rd, zz = rr[rows], cc[rows], ridge_dir[rows], zz[rows]
+    n = len(rr)
+    du, dv = rd[:, 0], rd[:, 1]
+    idx, near = _neighbour_index(rr, cc, du, dv, gr, gc)
+    out = np.empty((n, 14 + (0 if values is None else 5 * values.shape[1])), np.float32)
+    out[:, 0] = zz
+    for k, img in ((1, cv2.blur(Z, (3, 3), borderType=cv2.BORDER_REPLICATE)),
+                   (2, cv2.dilate(Z, np.ones((3, 3), np.uint8))),
+                   (3, cv2.blur(Z, (5, 5), borderType=cv2.BORDER_REPLICATE))):
+        out[:, k] = img.ravel() if rows is None else img.ravel()[rows]
+    zp = np.empty(n_all + 1, np.float64)  # the scores and the fill slot
+    zp[:n_all] = Z.ravel()
+    zp[n_all] = fill
+    A = zp[idx]
+    a1p, a1m, a2p, a2m = A[0], A[1], A[2], A[3]
+    out[:, 4] = 0.25 * (a1p + a1m + a2p + a2m)
     # the weaker side: a band's end has support on one side only, clutter on neither
-    along_min = np.minimum(0.5 * (a1p + a2p), 0.5 * (a1m + a2m))
-    c1p, c1m = at(0, 1), at(0, -1)
-    c2p, c2m = at(0, 2), at(0, -2)
-    c3 = 0.5 * (at(0, 3) + at(0, -3))
-    D = ridge_dir.reshape(gr, gc, 2)
-    def dir_at(k):
-        ri = np.clip(np.rint(rr + k * dv).astype(int), 0, gr - 1)
-        ci = np.clip(np.rint(cc + k * du).astype(int), 0, gc - 1)
-        return D[ri, ci]
-    agree = 0.5 * (np.abs((dir_at(1) * ridge_dir).sum(1)) + np.abs((dir_at(-1) * ridge_dir).sum(1)))
-    cols = [
-        zz, mean3, max3, mean5, along_mean, along_min, far, farther,
-        0.5 * (c1p + c1m), np.minimum(c1p, c1m), 0.5 * (c2p + c2m), np.maximum(c2p, c2m), c3,
-        agree,
-    ]
+    out[:, 5] = np.minimum(0.5 * (a1p + a2p), 0.5 * (a1m + a2m))
+    out[:, 6] = 0.25 * (A[4] + A[5] + A[6] + A[7])
+    out[:, 7] = 0.25 * (A[8] + A[9] + A[10] + A[11])
+    c1p, c1m, c2p, c2m = A[12], A[13], A[14], A[15]
+    out[:, 8] = 0.5 * (c1p + c1m)
+    out[:, 9] = np.minimum(c1p, c1m)
+    out[:, 10] = 0.5 * (c2p + c2m)
+    out[:, 11] = np.maximum(c2p, c2m)
+    out[:, 12] = 0.5 * (A[16] + A[17])
+    Dn = ridge_dir[near]  # (2, n, 2): the ridges of the ±1-step along-neighbours
+    out[:, 13] = 0.5 * (np.abs(Dn[0, :, 0] * du + Dn[0, :, 1] * dv)
+                        + np.abs(Dn[1, :, 0] * du + Dn[1, :, 1] * dv))
     if values is not None:
         # a wire patch differs from the patches on *both* sides across the bar (at a wire's
         # half width and beyond) and matches its neighbours along it; a patch on the edge of a
-        # box matches one side
-        for j in range(values.shape[1]):
-            V = values[:, j].reshape(gr, gc).astype(np.float64)
-            v = V.ravel()
-            def vat(k_along, k_across=0.0, V=V):
-                return _grid_sample(V, rr + k_along * dv + k_across * du,
-                                    cc + k_along * du - k_across * dv, np.nan)
-            out = []
-            for k in (1, 2):
-                dp = np.abs(v - vat(0, k))
-                dm = np.abs(v - vat(0, -k))
-                dp = np.where(np.isnan(dp), dm, dp)
-                dm = np.where(np.isnan(dm), dp, dm)
-                out += [np.nan_to_num(np.minimum(dp, dm)), np.nan_to_num(np.maximum(dp, dm))]
-            a1, a2 = np.abs(v - vat(1)), np.abs(v - vat(-1))
-            al = np.where(np.isnan(a1), a2, np.where(np.isnan(a2), a1, 0.5 * (a1 + a2)))
-            cols += out + [np.nan_to_num(al)]
-    return np.column_stack(cols).astype(np.float32)
+        # box matches one side.  Off the grid reads NaN: a missing side takes the other's
+        # difference (fmin / fmax skip a NaN), both missing give 0.
+        nv = values.shape[1]
+        vp = np.empty((n_all + 1, nv), np.float64)
+        vp[:n_all] = values
+        vp[n_all] = np.nan
+        v = vp[:n_all] if rows is None else vp[rows]
+        d = np.abs(v - vp[idx[_VAL_ROWS]])  # (6, n, nv): across +1, -1, +2, -2, along +1, -1
+        G = np.empty((n, nv, 5), np.float64)
+        G[:, :, 0:4:2] = np.fmin(d[0:4:2], d[1:4:2]).transpose(1, 2, 0)
+        G[:, :, 1:4:2] = np.fmax(d[0:4:2], d[1:4:2]).transpose(1, 2, 0)
+        a1, a2 = d[4], d[5]
+        al = 0.5 * (a1 + a2)
+        G[:, :, 4] = np.where(np.isnan(al), np.fmax(a1, a2), al)
+        np.nan_to_num(G, copy=False)
+        out[:, 14:] = G.reshape(n, nv * 5)
+    return out
