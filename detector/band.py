@@ -786,11 +786,11 @@ def band_hypotheses(centres_uv, shape, *, weights=None, gray=None, ignore=None, 
     cands.sort(key=lambda c: -c[0])
     # near-duplicates (seeds that grew into the same band) are dropped: a hypothesis is new
     # when its line differs from every better one by more than dup_angle_deg or dup_offset_px
-    # (at the better one's band middle) or it shares less than half of its patches
+    # (at the better one's band middle)
     uniq, mids = [], []
     for c in cands:
         dup = False
-        for u, q in zip(uniq, mids):
+        for u, q in zip(uniq, mids, strict=True):
             ang = math.degrees(math.acos(min(1.0, abs(float(c[2] @ u[2])))))
             off = abs(float((q - c[1]) @ _normal(c[2])))
             if ang <= p.dup_angle_deg and off <= p.dup_offset_px:
