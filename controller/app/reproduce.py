@@ -58,8 +58,8 @@ PAPER = {
     "figure13": {"best_beta": 0.2, "beta0": 0.69, "beta1": 0.20},
 }
 FILTERS = ("off", "fixed", "adaptive", "adaptive-abs")
-FILTER_NAMES = {"off": "no filter", "fixed": "fixed c = 0.9", "adaptive": "adaptive (log |F|)",
-                "adaptive-abs": "adaptive (|F|)"}
+FILTER_NAMES = {"off": "no filter", "fixed": "fixed c = 0.9",
+                "adaptive": "adaptive (log-magnitude)", "adaptive-abs": "adaptive (magnitude)"}
 PLUS = "ahsl-plus"
 BASELINES = ("hough", "hog-svm", "lbp-fcm", "rangefinder")
 
