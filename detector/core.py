@@ -26,8 +26,8 @@ from .robot import resolve_ignore
 from .svm import RBFDecision
 
 __all__ = [
-    "Detection", "Params", "Detector", "load", "bundled_model_path", "detection_from_centres",
-    "with_patches",
+    "Detection", "Params", "Detector", "PatchGrid", "load", "bundled_model_path",
+    "detection_from_centres", "with_patches",
 ]
 
 #: The file name of each trained method's bundled model in ``assets/models``.
@@ -182,7 +182,35 @@ def with_patches(d: Detection, boxes, positive, m: int, shape, ignore) -> Detect
                                patch_counted=counted, patch_size=int(m))
 
 
-class Detector:
+class PatchGrid:
+    """The grid face of a patch method (AHSL, HOG + SVM): a class with ``params.m`` and a line
+    step ``_line_step(boxes, decisions, shape, *, rng, ignore)`` gets its grid and
+    :meth:`detection_from_patch_labels`, the line step on given labels instead of its
+    classifier's (with labels from the wire mask: the line step's ceiling, ``evaluate
+    --oracle-patches``)."""
+
+    @property
+    def patch_size(self) -> int:
+        """The side m (px) of the grid's patches."""
+        return int(self.params.m)
+
+    def grid_boxes(self, shape) -> np.ndarray:
+        """(N, 2) top-left (row, col) of the grid patches of an image of ``shape``."""
+        return grid_boxes(*shape[:2], self.params.m)
+
+    def detection_from_patch_labels(self, image, positive, *, rng=None, ignore=None):
+        """The line step on grid labels ``positive`` ((N,) bool in :meth:`grid_boxes` order)."""
+        shape = np.asarray(image).shape[:2]
+        boxes = self.grid_boxes(shape)
+        positive = np.asarray(positive, dtype=bool).reshape(-1)
+        if positive.shape != (len(boxes),):
+            raise DetectorError(f"{positive.size} patch labels for a grid of {len(boxes)} "
+                                "patches")
+        return self._line_step(boxes, np.where(positive, 1.0, -1.0), shape, rng=rng,
+                               ignore=resolve_ignore(ignore, shape))
+
+
+class Detector(PatchGrid):
     """AHSL detector: a trained RBF decision plus the method's parameters."""
 
     name = "ahsl"
@@ -230,25 +258,6 @@ class Detector:
         ignore = resolve_ignore(ignore, shape)
         return self.detection_from_decisions(boxes, dec, shape, c, rng=rng, ignore=ignore)
 
-    @property
-    def patch_size(self) -> int:
-        """The side m (px) of the grid's patches."""
-        return int(self.params.m)
-
-    def grid_boxes(self, shape) -> np.ndarray:
-        """(N, 2) top-left (row, col) of the grid patches of an image of ``shape``."""
-        return grid_boxes(*shape[:2], self.params.m)
-
-    def detection_from_patch_labels(self, image, positive, *, rng=None, ignore=None):
-        """The line step on given grid labels (``positive`` (N,) bool in :meth:`grid_boxes`
-        order) instead of the SVM's: with labels from the wire mask, the line step's ceiling
-        (``evaluate --oracle-patches``)."""
-        shape = np.asarray(image).shape[:2]
-        boxes = self.grid_boxes(shape)
-        dec = np.where(_labels(positive, len(boxes)), 1.0, -1.0)
-        return self.detection_from_decisions(boxes, dec, shape, rng=rng,
-                                             ignore=resolve_ignore(ignore, shape))
-
     def detection_from_decisions(self, boxes, dec, shape, c=float("nan"), *, rng=None,
                                  ignore=None):
         """Positive patches → RANSAC line → Detection (the thresholds applied)."""
@@ -261,6 +270,8 @@ class Detector:
             centre_pairs=p.centre_pairs, ignore=ignore,
         )
         return with_patches(d, boxes, dec > 0, p.m, shape, ignore)
+
+    _line_step = detection_from_decisions
 
     # -- persistence -------------------------------------------------------------------
     def with_params(self, **changes) -> Detector:
@@ -275,13 +286,6 @@ class Detector:
     def to_sklearn(self):
         """An sklearn ``SVC`` equivalent to this model's decision (takes scaled features)."""
         return self.decision.to_sklearn(self.params.C, self.params.class_weight_pos)
-
-
-def _labels(positive, n: int) -> np.ndarray:
-    positive = np.asarray(positive, dtype=bool).reshape(-1)
-    if positive.shape != (n,):
-        raise DetectorError(f"{positive.size} patch labels for a grid of {n} patches")
-    return positive
 
 
 def load(path=None) -> Detector:

@@ -51,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from .._validate import DetectorError, as_gray_uint8, check_int
-from ..core import Detection, detection_from_centres, with_patches
+from ..core import Detection, PatchGrid, detection_from_centres, with_patches
 from ..metrics import is_correct
 from ..model import load_model_file, save_model_file
 from ..patches import box_centres_uv, check_boxes, grid_boxes, patch_index, stride
@@ -239,7 +239,7 @@ class HogSvmParams:
         return dataclasses.asdict(self)
 
 
-class HogSvmDetector:
+class HogSvmDetector(PatchGrid):
     """HOG features of grid patches → RBF SVM → RANSAC line → θ, λ (Song et al. 2014)."""
 
     name = METHOD
@@ -277,26 +277,6 @@ class HogSvmDetector:
         return self._from_decisions(boxes, dec, shape, rng=rng,
                                     ignore=resolve_ignore(ignore, shape))
 
-    @property
-    def patch_size(self) -> int:
-        """The side m (px) of the grid's patches."""
-        return int(self.params.m)
-
-    def grid_boxes(self, shape) -> np.ndarray:
-        """(N, 2) top-left (row, col) of the grid patches of an image of ``shape``."""
-        return grid_boxes(*shape[:2], self.params.m)
-
-    def detection_from_patch_labels(self, image, positive, *, rng=None, ignore=None):
-        """The line step on given grid labels (``positive`` (N,) bool in :meth:`grid_boxes`
-        order) instead of the SVM's (``evaluate --oracle-patches``)."""
-        shape = np.asarray(image).shape[:2]
-        boxes = self.grid_boxes(shape)
-        positive = np.asarray(positive, dtype=bool).reshape(-1)
-        if positive.shape != (len(boxes),):
-            raise DetectorError(f"{positive.size} patch labels for a grid of {len(boxes)}")
-        return self._from_decisions(boxes, np.where(positive, 1.0, -1.0), shape, rng=rng,
-                                    ignore=resolve_ignore(ignore, shape))
-
     def _from_decisions(self, boxes, dec, shape, *, rng=None, loose: bool = False,
                         ignore=None) -> Detection:
         p = self.params
@@ -314,6 +294,8 @@ class HogSvmDetector:
             ignore=ignore,
         )
         return with_patches(d, boxes, dec > 0, p.m, shape, ignore)
+
+    _line_step = _from_decisions
 
     def with_params(self, **changes) -> HogSvmDetector:
         """A copy with some parameters changed (e.g. thresholds); the SVM is shared."""
