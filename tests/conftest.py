@@ -1,6 +1,8 @@
 """Headless rendering for every test (MUJOCO_GL must be set before mujoco is first imported);
-the ``cli`` fixture: the ``wiregrasp`` command in a fresh process; and ``refusal``: the command
-run in this process on arguments it must refuse (quick: no interpreter start-up)."""
+the property tests' examples derived from their own text, so every run tries the same ones (a
+test that fails, fails on every machine); the ``cli`` fixture: the ``wiregrasp`` command in a
+fresh process; and ``refusal``: the command run in this process on arguments it must refuse
+(quick: no interpreter start-up)."""
 
 import os
 import subprocess
@@ -8,8 +10,11 @@ import sys
 from dataclasses import dataclass
 
 import pytest
+from hypothesis import settings
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+settings.register_profile("wiregrasp", derandomize=True, deadline=None)
+settings.load_profile("wiregrasp")
 
 
 def _run_cli(*args, cwd=None, timeout=300):

@@ -67,7 +67,9 @@ def test_ransac_recovers_line(t, la, seed):
     fit = detector.fit_line(np.vstack([pts, out]), iterations=15, rng=rng)
     assert fit
     t2, la2 = detector.theta_lambda_from_line(fit.point, fit.direction, (240, 320))
-    assert abs(t2 - t) <= 3.0 and abs(la2 - la) <= 5.0
+    # within the points' 1 px noise: θ, and the line's distance from the true centre-row
+    # crossing measured across the line (λ itself stretches by 1 / cos θ on a steep line)
+    assert abs(t2 - t) <= 3.0 and abs(la2 - la) * np.cos(np.radians(t)) <= 3.0
 
 
 def test_ransac_iterations_and_degenerate():
