@@ -19,7 +19,7 @@ PLUS_OVER_HOUGH = 0.15  # Hough: 0.667 on A, 0.467 on B
 PLUS_ORACLE_MIN = 0.90  # ahsl-plus's line step on oracle patches: 0.950 / 0.967
 AHSL_MIN = 0.20  # the paper's AHSL: 0.250 / 0.450
 AHSL_ORACLE_MIN = 0.60  # its RANSAC line step on oracle patches: 0.717 / 0.750
-TRAINED_MIN = 0.70  # ahsl-plus trained by default on 40 + 40 other frames: 0.817 / 0.883
+TRAINED_MIN = 0.70  # ahsl-plus trained by default on 40 + 40 other frames: 0.817 / 0.800
 
 
 @pytest.fixture(scope="module")
