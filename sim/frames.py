@@ -174,7 +174,8 @@ class FrameMaker:
         T = self.camera_pose_cv()
         if not image:
             seg = self.renderer.render_segmentation(self.scene.data)
-            self.last_timings = {**self.renderer.last_timings, "sky_s": 0.0, "sensor_s": 0.0}
+            self.last_timings = {**self.renderer.last_timings, "sky_s": 0.0, "sensor_s": 0.0,
+                                 "render_wait_s": 0.0}
             return np.zeros((*seg.shape, 3), np.uint8), seg, T
         rgb, seg, sky = self._render(cfg, T)
         t0 = time.perf_counter()
@@ -184,11 +185,15 @@ class FrameMaker:
 
     def _render(self, cfg: FrameConfig, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
         """Colour and geom ids of the current state, and :meth:`_sky_and_glare` of pose
-        ``T``.  ``last_timings``: the renderer's and the sky's seconds."""
-        rgb, seg = self.renderer.render(self.scene.data)
+        ``T``, computed while the renderer draws.  ``last_timings``: the renderer's and the
+        sky's seconds, and ``render_wait_s``, what was left of the drawing after the sky."""
+        drawing = self.renderer.render_async(self.scene.data)
         t0 = time.perf_counter()
         prepared = self._sky_and_glare(cfg, T)
-        self.last_timings = {**self.renderer.last_timings, "sky_s": time.perf_counter() - t0}
+        t1 = time.perf_counter()
+        rgb, seg = drawing.result()
+        self.last_timings = {**self.renderer.last_timings, "sky_s": t1 - t0,
+                             "render_wait_s": time.perf_counter() - t1}
         return rgb, seg, prepared
 
     def _pose_scene(self, cfg: FrameConfig) -> None:

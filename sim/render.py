@@ -20,6 +20,14 @@ tens of centimetres) is tested in slabs, and only the run of slabs that can show
 a display list of the same triangles in the same order (PyOpenGL, MuJoCo's own dependency).
 A headlight with no ambient, diffuse or specular colour (the scene's) is left out too: it adds
 exactly zero to every colour.
+
+With the headless back-ends (``egl``, ``osmesa``) every OpenGL call of a renderer runs on one
+thread of its own, which holds the context for the renderer's life; :meth:`FrameRenderer.
+render_async` hands it a frame and returns at once, so that the caller can compute what does not
+need the pixels (the sky of the camera's pose) while the driver draws: MuJoCo's renderer
+releases Python's lock while it draws.  The pixels are the same as when drawn on the caller's
+thread.  With other back-ends (``glfw``, whose windows belong to the main thread) the calls run
+on the caller's thread.
 """
 
 from __future__ import annotations
@@ -27,6 +35,7 @@ from __future__ import annotations
 import os
 import time
 from collections import OrderedDict
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import cv2
 import mujoco
@@ -341,6 +350,24 @@ def _check_gl_process() -> None:
             "before anything renders in the parent")
 
 
+def _own_gl_thread() -> bool:
+    """Whether the renderers of this process draw on a thread of their own (the headless
+    back-ends, which allow a context on any thread)."""
+    return os.environ.get("MUJOCO_GL", "egl").lower() in ("egl", "osmesa")
+
+
+class _Done(Future):
+    """A future already holding its result: :meth:`FrameRenderer.render_async` without a GL
+    thread."""
+
+    def __init__(self, fn, *args) -> None:
+        super().__init__()
+        try:
+            self.set_result(fn(*args))
+        except BaseException as e:  # noqa: BLE001 - re-raised by result()
+            self.set_exception(e)
+
+
 class FrameRenderer:
     """Renders RGB and a per-pixel geom id image of one camera of a model."""
 
@@ -374,6 +401,19 @@ class FrameRenderer:
         self.last_timings: dict[str, float] = {}
         self._slab_lists: OrderedDict[tuple[int, int, int], tuple[int, int]] = OrderedDict()
         self._slab_asked: OrderedDict[tuple[int, int, int], None] = OrderedDict()
+        self._thread: ThreadPoolExecutor | None = None  # the GL thread (module docstring)
+        self._thread_pid: int | None = None
+
+    def _submit(self, fn, *args) -> Future:
+        """Run ``fn(*args)`` on this renderer's GL thread (started on first use, in the
+        process that renders), or at once on this thread without one."""
+        if not _own_gl_thread():
+            return _Done(fn, *args)
+        _check_gl_process()
+        if self._thread is None or self._thread_pid != os.getpid():
+            self._thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="wiregrasp-gl")
+            self._thread_pid = os.getpid()
+        return self._thread.submit(fn, *args)
 
     def _current(self) -> None:
         """Make this renderer's GL context current, opening it (and uploading the model's
@@ -391,6 +431,9 @@ class FrameRenderer:
             self._gl.make_current()
 
     def upload_texture(self, tex_id: int) -> None:
+        self._submit(self._upload_texture, tex_id).result()
+
+    def _upload_texture(self, tex_id: int) -> None:
         self._current()
         mujoco.mjr_uploadTexture(self.model, self._con, tex_id)
 
@@ -398,6 +441,14 @@ class FrameRenderer:
         """``(rgb (H, W, 3) uint8, geom_ids (H, W) int32 or None)``; geom id -1 is background.
         ``last_timings``: the seconds of the colour pass (with the scene's update) and of
         the id pass."""
+        return self.render_async(data, segmentation).result()
+
+    def render_async(self, data: mujoco.MjData, segmentation: bool = True) -> Future:
+        """:meth:`render` on the GL thread: a future of its ``(rgb, geom_ids)``.  ``data``
+        (and the model) must not change until the future is done."""
+        return self._submit(self._render, data, segmentation)
+
+    def _render(self, data: mujoco.MjData, segmentation: bool):
         t0 = time.perf_counter()
         self._update_scene(data, shadows=True)
         mujoco.mjr_render(self._rect, self._scn, self._con)
@@ -410,6 +461,9 @@ class FrameRenderer:
 
     def render_segmentation(self, data: mujoco.MjData) -> np.ndarray:
         """Only the geom id image (H, W) int32 (-1 background), without the RGB pass."""
+        return self._submit(self._render_segmentation, data).result()
+
+    def _render_segmentation(self, data: mujoco.MjData) -> np.ndarray:
         t0 = time.perf_counter()
         self._update_scene(data, shadows=False)  # the id pass draws no shadows
         ids = self._segmentation()
@@ -551,11 +605,20 @@ class FrameRenderer:
 
     def close(self) -> None:
         if self._gl is not None and self._pid == os.getpid():  # a forked copy only forgets it
-            self._gl.make_current()
-            self._con.free()
-            self._gl.free()
+            if self._thread is not None and self._thread_pid == os.getpid():
+                self._thread.submit(self._free).result()
+            else:
+                self._free()
+        if self._thread is not None and self._thread_pid == os.getpid():
+            self._thread.shutdown(wait=True)
+        self._thread = None
         self._gl = None
         self._slab_lists.clear()  # they lived in that context
+
+    def _free(self) -> None:
+        self._gl.make_current()
+        self._con.free()
+        self._gl.free()
 
     def __del__(self) -> None:
         try:

@@ -34,7 +34,7 @@ STAGES = {
     "physics": "25 physics steps at 500 Hz and the grasp checks at each",
     "colour": "the colour pass (scene update, culling, shadows, read-back)",
     "ids": "the segmentation (geom id) pass",
-    "sky": "the sky and glare of the camera's pose",
+    "sky": "the sky and glare of the camera's pose (computed while the renderer draws)",
     "sensor": "sky composite and sensor model on the render",
     "labels": "the oracle's labels (wire line, visible wire pixels) and the observation",
     "detector": "the feature source on the frame (a detector, or the oracle's truth)",

@@ -119,3 +119,35 @@ def test_culling_leaves_env_frames_unchanged():
         assert fm.renderer._slab_lists and fm.renderer._culler.pieces
     finally:
         env.close()
+
+
+def test_frames_drawn_on_the_gl_thread_are_those_drawn_inline(monkeypatch):
+    """The renderer draws on a thread of its own (so the sky is computed meanwhile); a frame
+    made that way is byte for byte the frame drawn on the caller's thread, and the drawing
+    does run on the other thread."""
+    import threading
+
+    from sim import render
+    from sim.frames import FrameMaker
+
+    def frames(threaded):
+        monkeypatch.setattr(render, "_own_gl_thread", lambda: threaded)
+        fm = FrameMaker()
+        try:
+            out = []
+            for i in range(3):
+                cfg = fm.sample(frame_rng(5, "A", i), "A")
+                out.append(fm.make(cfg))
+            names = set()
+            fm.renderer._submit(lambda: names.add(threading.current_thread().name)).result()
+            return out, names
+        finally:
+            fm.close()
+
+    inline, inline_names = frames(False)
+    threaded, threaded_names = frames(True)
+    assert inline_names == {threading.current_thread().name}
+    assert threaded_names and threaded_names != inline_names
+    for a, b in zip(inline, threaded, strict=True):
+        assert np.array_equal(a.image, b.image) and np.array_equal(a.mask, b.mask)
+        assert a.labels == b.labels

@@ -8,7 +8,8 @@ import sim
 from controller.app import bench
 from controller.app.episodes import EpisodeRunner, SourceSpec, episode_tasks
 
-ENV_STAGES = {"physics_s", "colour_s", "ids_s", "sky_s", "sensor_s", "camera_s", "labels_s"}
+ENV_STAGES = {"physics_s", "colour_s", "ids_s", "sky_s", "sensor_s", "camera_s", "labels_s",
+              "render_wait_s"}
 
 
 @pytest.mark.parametrize("images", [True, False])
@@ -22,7 +23,8 @@ def test_env_records_the_stages_of_a_step(images):
         assert all(v >= 0 for v in t.values())
         assert t["ids_s"] > 0 and t["physics_s"] > 0
         assert (t["colour_s"] > 0) == images and (t["sensor_s"] > 0) == images
-        assert t["camera_s"] >= t["colour_s"] + t["ids_s"]
+        assert t["camera_s"] >= t["colour_s"] + t["ids_s"]  # the sky is computed meanwhile
+        assert t["camera_s"] >= t["sky_s"] + t["render_wait_s"]
         assert "last_timings" not in info and set(obs) == {"image", "qpos", "qvel", "range"}
     finally:
         env.close()
