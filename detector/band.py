@@ -101,8 +101,8 @@ class BandParams:
     run_gap_px: float = 20.0
     run_tol_px: float = 4.0
     run_tol_slope: float = 0.035
-    n_seeds: int = 4
-    centre_iterations: int = 2
+    n_seeds: int = 3
+    centre_iterations: int = 1
     max_iterations: int = 400
     edge_min_width_px: float = 8.0
     edge_max_width_px: float = 48.0
