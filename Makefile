@@ -27,10 +27,12 @@ model: $(STAMP)
 	$(VENV)/bin/wiregrasp generate --set B --count 350 --seed 100 --out data/train_B --workers 2
 	$(VENV)/bin/wiregrasp generate --set A --count 600 --seed 4100 --out data/train_A2 --workers 2
 	$(VENV)/bin/wiregrasp generate --set B --count 600 --seed 4600 --out data/train_B2 --workers 2
+	$(VENV)/bin/wiregrasp generate --set A --count 1000 --seed 8100 --out data/train_A3 --workers 2
+	$(VENV)/bin/wiregrasp generate --set B --count 1000 --seed 8600 --out data/train_B3 --workers 2
 	$(VENV)/bin/wiregrasp train --method ahsl --data data/train_A data/train_B --per-image 2 \
 		--out assets/models/ahsl_default.npz
 	$(VENV)/bin/wiregrasp train --method ahsl-plus \
-		--data data/train_A data/train_A2 data/train_B data/train_B2 \
+		--data data/train_A data/train_A2 data/train_A3 data/train_B data/train_B2 data/train_B3 \
 		--out assets/models/ahslplus_default.npz
 
 # Rebuilds the robot's camera-frame self mask (assets/robot/self_mask.png) from the arm model.
