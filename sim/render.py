@@ -604,12 +604,10 @@ class FrameRenderer:
         return lut[np.clip(segid, 0, n)]
 
     def close(self) -> None:
-        if self._gl is not None and self._pid == os.getpid():  # a forked copy only forgets it
-            if self._thread is not None and self._thread_pid == os.getpid():
-                self._thread.submit(self._free).result()
-            else:
-                self._free()
-        if self._thread is not None and self._thread_pid == os.getpid():
+        here = os.getpid()
+        if self._gl is not None and self._pid == here:  # a forked copy only forgets it
+            self._submit(self._free).result()  # on the thread that holds the context
+        if self._thread is not None and self._thread_pid == here:
             self._thread.shutdown(wait=True)
         self._thread = None
         self._gl = None

@@ -11,15 +11,15 @@ from sim.dataset import open_dataset, write_png
 from sim.generate import generate
 
 # Floors of the bundled models on the fresh sets below (60 frames each of A and B, seed 4242),
-# a little under what they measure there (README; on 500-frame sets ahsl-plus scores 0.92 on
-# A and B, the paper's AHSL 0.30 / 0.38, Hough 0.67 / 0.46): answering "no wire" on every
-# frame would score about 0.1.
-PLUS_MIN = 0.80  # ahsl-plus: 0.933 on A, 0.883 on B
+# a little under what they measure there (README; on 500-frame sets ahsl-plus scores 0.916 on
+# A and 0.942 on B, the paper's AHSL 0.312 / 0.424, Hough 0.67 / 0.46): answering "no wire" on
+# every frame would score about 0.1.
+PLUS_MIN = 0.80  # ahsl-plus: 0.933 on A, 0.933 on B
 PLUS_OVER_HOUGH = 0.15  # Hough: 0.667 on A, 0.467 on B
 PLUS_ORACLE_MIN = 0.90  # ahsl-plus's line step on oracle patches: 0.950 / 0.967
 AHSL_MIN = 0.20  # the paper's AHSL: 0.250 / 0.450
 AHSL_ORACLE_MIN = 0.60  # its RANSAC line step on oracle patches: 0.717 / 0.750
-TRAINED_MIN = 0.70  # ahsl-plus trained by default on 40 + 40 other frames: 0.817 / 0.800
+TRAINED_MIN = 0.70  # ahsl-plus trained by default on 40 + 40 other frames: 0.833 / 0.800
 
 
 @pytest.fixture(scope="module")
