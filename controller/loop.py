@@ -8,8 +8,8 @@ Feature sources
 - :class:`DetectorSource`: a detector's (θ, λ) on every camera frame (the image for the vision
   methods, the gripper's range readings for ``rangefinder``), through
   :class:`controller.tracking.LineTracker` (alpha-beta filter, hold through short dropouts,
-  jump gate); the depth comes from the gripper's rangefinders, the nearest of all the beams
-  that hit (:class:`DepthFromRange`).
+  jump gate); the depth comes from the gripper's rangefinders: the nearest hit of the group of
+  hits that holds the central beam's, else of all (:class:`DepthFromRange`).
 - :class:`PerturbedOracleSource`: the oracle's (θ, λ) with injected error (Gaussian noise,
   a constant bias, dropouts), through the same tracker and depth as a detector. It measures how
   much detection error the grasp tolerates.
@@ -22,6 +22,7 @@ oracle's truth.  Failures are classified (:func:`_classify`) as ``timeout``, ``w
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -67,19 +68,56 @@ def features_from_oracle(info: dict) -> Features:
 
 
 class DepthFromRange:
-    """Depth to the wire's axis from the gripper's rangefinders: the nearest hit of the central
-    beam and the fan (all parallel to the approach axis) between 3 cm and 1 m, plus one wire
-    radius; nan when no beam hits (the wire is off to the side): the controller then holds its
-    depth.
+    """Depth to the wire's axis from the gripper's rangefinders (all parallel to the approach
+    axis): the nearest hit between 3 cm and 1 m, plus one wire radius; nan when no beam hits
+    (the wire is off to the side): the controller then holds its depth.
+
+    The hits a wire gives lie within one radius of each other (each beam meets the cylinder
+    between its nearest line and its axis), so hits further apart than that belong to different
+    things.  When the central beam (the one named ``central``, on the camera's axis) hits and
+    the line the controller follows passes the image centre within the wire's half width (so
+    the beam meets the wire, or a thing in front of it), only the group of hits that holds the
+    central hit counts: a thing nearer than the wire that only the fan sees (a broken strand
+    hanging off the wire, the edge of a clamp) is not taken for it.  Otherwise the nearest of
+    all the hits counts: the safe side, as a nearer thing stops the approach short rather than
+    into it.
 
     The rangefinder rather than the wire's apparent width: the range is a direct measurement to
     the wire's surface, good to a millimetre, while the width from a patch classifier's mask is
     good to a patch (12 px, a third of the wire's width at the seated distance)."""
 
-    def __call__(self, obs: dict) -> float:
+    def __init__(self, names: list[str] | None = None, focal_px: float | None = None,
+                 central: str = "range") -> None:
+        names = list(names or [])
+        self._central = names.index(central) if central in names else None
+        self.focal_px = focal_px
+
+    def __call__(self, obs: dict, line: tuple[float, float] | None = None) -> float:
+        """``line``: the (θ deg, λ px) the controller follows, or None (no line: the nearest
+        of all hits)."""
         r = np.asarray(obs["range"], dtype=float)
-        hit = r[(r > 0.03) & (r < 1.0)]
-        return float(hit.min()) + WIRE_RADIUS_M if hit.size else float("nan")
+        ok = (r > 0.03) & (r < 1.0)
+        if not ok.any():
+            return float("nan")
+        hit = r[ok]
+        c = self._central
+        if (c is not None and c < len(r) and ok[c] and line is not None
+                and self.focal_px is not None):
+            # the central beam, on the camera's axis, meets the wire when the wire's image
+            # line passes the principal point within the wire's half width there
+            theta_deg, lambda_px = line
+            off_px = abs(lambda_px) * np.cos(np.radians(theta_deg))
+            if off_px <= self.focal_px * WIRE_RADIUS_M / (r[c] + WIRE_RADIUS_M):
+                order = np.sort(hit)
+                group = np.cumsum(np.r_[0, np.diff(order) > WIRE_RADIUS_M])  # gaps split
+                hit = order[group == group[np.searchsorted(order, r[c])]]
+        return float(hit.min()) + WIRE_RADIUS_M
+
+
+@functools.lru_cache(maxsize=1)
+def _camera_focal_px() -> float:
+    """The hand-eye camera's focal length (px), from the robot model."""
+    return float(ArmModel().intrinsics.f)
 
 
 class OracleSource:
@@ -101,7 +139,7 @@ class _TrackedSource:
 
     def reset(self, seed: int, dt: float, env=None) -> None:
         self.tracker = LineTracker(dt=dt)
-        self.depth = DepthFromRange()
+        self.depth = DepthFromRange(getattr(env, "range_names", None), _camera_focal_px())
 
     def measure(self, obs: dict, info: dict) -> tuple[bool, float, float]:
         raise NotImplementedError
@@ -109,7 +147,8 @@ class _TrackedSource:
     def __call__(self, obs: dict, info: dict) -> tuple[Features, dict | None]:
         found, th, la = self.measure(obs, info)
         est = self.tracker.update(bool(found), th, la)
-        f = Features(est.valid, est.theta_deg, est.lambda_px, self.depth(obs),
+        line = (est.theta_deg, est.lambda_px) if est.valid else None
+        f = Features(est.valid, est.theta_deg, est.lambda_px, self.depth(obs, line),
                      fresh=est.status is TrackStatus.TRACKING)
         return f, {"found": bool(found), "theta_deg": float(th), "lambda_px": float(la)}
 
