@@ -25,9 +25,10 @@ stop, its command is drawn back to just ahead of it, and when the task (as many 
 joints) cannot be done in full without it, the free joints do λ, θ and the depth first and as
 much of the tilt as they have left (rather than the task scaled down towards a standstill, or a
 motion planned for a joint that does not move).  The depth is the distance to the wire's
-axis: the oracle's, or, when a detector drives, the gripper's rangefinders' (the nearest beam
-that hits, plus a wire radius: :class:`controller.loop.DepthFromRange`); while no beam sees the
-wire the depth is held and ``nominal_depth_m`` stands in for it in the interaction matrix.
+axis: the oracle's, or, when a detector drives, the gripper's rangefinders' (the nearest hit
+that can be the wire's, plus a wire radius: :class:`controller.loop.DepthFromRange`); while no
+beam sees the wire the depth is held and ``nominal_depth_m`` stands in for it in the interaction
+matrix.
 """
 
 from __future__ import annotations

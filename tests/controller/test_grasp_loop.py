@@ -4,7 +4,7 @@ seed gives the same episode whatever the number of workers."""
 import numpy as np
 import pytest
 
-from controller.app.episodes import SourceSpec, episode_tasks, run_tasks, summarise
+from controller.app.episodes import EpisodeTask, SourceSpec, episode_tasks, run_tasks, summarise
 from controller.arm import ArmModel
 from controller.grasp import GraspState
 
@@ -88,3 +88,18 @@ def test_states_and_reasons_are_logged(oracle_runs):
     for row, steps in oracle_runs:
         assert row["reason"] in REASONS
         assert {s["state"] for s in steps} <= {g.value for g in GraspState}
+
+
+def test_a_broken_strand_by_the_grasp_point_is_not_taken_for_the_wire():
+    """Env seed 1070 (set A): a broken strand hangs off the wire 5 cm from the grasp point and
+    two beams of the fan see it 16 mm nearer than the wire; the nearest hit read it, the
+    approach stopped short and the clamp closed on a wire not down in the groove.  The depth
+    from the hits grouped with the central beam's follows the wire: seated, grasped."""
+    task = EpisodeTask(0, 1070, "A", SourceSpec("detector", "ahsl-plus"), True)
+    ((row, steps),) = run_tasks([task], workers=1, progress=False)
+    assert int(row["broken_strand"]) == 1 and abs(float(row["broken_strand_x_m"])) < 0.06
+    assert row["success"] == 1, row["reason"]
+    # near the seat (true distance under 0.15 m) the depth used is the wire's, to 3 mm
+    near = [s for s in steps if s["true_depth_m"] < 0.15 and s["depth_m"] == s["depth_m"]]
+    assert near
+    assert max(abs(s["depth_m"] - s["true_depth_m"]) for s in near) < 0.003
