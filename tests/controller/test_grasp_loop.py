@@ -92,7 +92,7 @@ def test_states_and_reasons_are_logged(oracle_runs):
 
 def test_a_broken_strand_by_the_grasp_point_is_not_taken_for_the_wire():
     """Env seed 1070 (set A): a broken strand hangs off the wire 5 cm from the grasp point and
-    two beams of the fan see it 16 mm nearer than the wire; the nearest hit read it, the
+    one beam of the fan sees it about 20 mm nearer than the wire; the nearest hit read it, the
     approach stopped short and the clamp closed on a wire not down in the groove.  The depth
     from the hits grouped with the central beam's follows the wire: seated, grasped."""
     task = EpisodeTask(0, 1070, "A", SourceSpec("detector", "ahsl-plus"), True)
