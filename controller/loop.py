@@ -22,7 +22,6 @@ oracle's truth.  Failures are classified (:func:`_classify`) as ``timeout``, ``w
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -114,18 +113,12 @@ class DepthFromRange:
         return float(hit.min()) + WIRE_RADIUS_M
 
 
-@functools.lru_cache(maxsize=1)
-def _camera_focal_px() -> float:
-    """The hand-eye camera's focal length (px), from the robot model."""
-    return float(ArmModel().intrinsics.f)
-
-
 class OracleSource:
     """Ground truth, straight to the controller."""
 
     name = "oracle"
 
-    def reset(self, seed: int, dt: float, env=None) -> None:
+    def reset(self, seed: int, dt: float, env=None, arm: ArmModel | None = None) -> None:
         pass
 
     def __call__(self, obs: dict, info: dict) -> tuple[Features, dict | None]:
@@ -137,9 +130,12 @@ class _TrackedSource:
 
     name = "tracked"
 
-    def reset(self, seed: int, dt: float, env=None) -> None:
+    def reset(self, seed: int, dt: float, env=None, arm: ArmModel | None = None) -> None:
+        """A new episode; ``env``'s rangefinder names and ``arm``'s camera give the depth's
+        central beam and focal length (without them, the nearest of all hits)."""
         self.tracker = LineTracker(dt=dt)
-        self.depth = DepthFromRange(getattr(env, "range_names", None), _camera_focal_px())
+        self.depth = DepthFromRange(getattr(env, "range_names", None),
+                                    arm.intrinsics.f if arm is not None else None)
 
     def measure(self, obs: dict, info: dict) -> tuple[bool, float, float]:
         raise NotImplementedError
@@ -196,8 +192,8 @@ class PerturbedOracleSource(_TrackedSource):
         self.stream = int(stream)
         self.name = "perturbed oracle"
 
-    def reset(self, seed: int, dt: float, env=None) -> None:
-        super().reset(seed, dt, env)
+    def reset(self, seed: int, dt: float, env=None, arm: ArmModel | None = None) -> None:
+        super().reset(seed, dt, env, arm)
         self.rng = np.random.default_rng([int(seed), 0x0E7707, self.stream])
 
     def measure(self, obs: dict, info: dict) -> tuple[bool, float, float]:
@@ -256,7 +252,7 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     ep_set = str(info.get("set", ""))
     dt = 1.0 / env.metadata["render_fps"]
     ctl = GraspController(arm, env.seated_depth_m, dt=dt)
-    source.reset(seed, dt, env)
+    source.reset(seed, dt, env, arm)
     steps = []
     t = 0.0
     term = trunc = False

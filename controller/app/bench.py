@@ -84,8 +84,8 @@ class _TimedSource:
         self.name = source.name
         self.seconds: list[float] = []
 
-    def reset(self, seed: int, dt: float, env=None) -> None:
-        self._source.reset(seed, dt, env)
+    def reset(self, seed: int, dt: float, env=None, arm=None) -> None:
+        self._source.reset(seed, dt, env, arm)
 
     def __call__(self, obs, info):
         t0 = time.perf_counter()
