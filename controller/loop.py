@@ -23,7 +23,9 @@ oracle's truth.  Failures are classified (:func:`_classify`) as ``timeout``, ``w
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,12 +36,16 @@ from .arm import ArmModel
 from .grasp import CLOSED_ON_NOTHING, NOT_SEATED, Features, GraspController, GraspState
 from .tracking import LineTracker, TrackStatus
 
-__all__ = ["EpisodeResult", "run_episode", "features_from_oracle", "DepthFromRange",
-           "OracleSource", "DetectorSource", "PerturbedOracleSource", "REASONS"]
+__all__ = ["EpisodeResult", "run_episode", "LATENCY_STEPS", "features_from_oracle",
+           "DepthFromRange", "OracleSource", "DetectorSource", "PerturbedOracleSource",
+           "REASONS"]
 
 # A detected line steeper than this is taken for clutter: episodes start with the wire within
 # 35 degrees of the image's vertical and the servo only turns it towards 0.
 MAX_PLAUSIBLE_THETA_DEG = 60.0
+# Control periods from a frame to the features of it reaching the controller (camera
+# exposure and transfer, detection): a real arm moves on while its detector works.
+LATENCY_STEPS = 1
 REASONS = ("grasped", "timeout", "wire lost", "wire not found", "collision", CLOSED_ON_NOTHING,
            NOT_SEATED, "limit reached")
 
@@ -228,10 +234,30 @@ def _classify(info: dict, ctl: GraspController) -> str:
     return "timeout"
 
 
+def _record_and_step(env, ctl, obs, info, f, raw, qdot, t, steps, on_step):
+    """Record the control step (into ``steps`` unless None), call ``on_step`` and apply the
+    command; returns (obs, info, terminated, truncated, time, the controller aborted)."""
+    step = {"t": round(t, 3), "state": ctl.state.value, "found": f.found,
+            "theta_deg": f.theta_deg, "lambda_px": f.lambda_px, "depth_m": f.depth_m,
+            "true_theta_deg": info["theta_deg"], "true_lambda_px": info["lambda_px"],
+            "true_depth_m": info["depth_m"], "has_wire": info["has_wire"],
+            "qpos": obs["qpos"].tolist(), "qvel": obs["qvel"].tolist(),
+            "qdot_cmd": qdot.tolist()}
+    if raw is not None:
+        step.update(det_found=raw["found"], det_theta_deg=raw["theta_deg"],
+                    det_lambda_px=raw["lambda_px"])
+    if steps is not None:
+        steps.append(step)
+    if on_step is not None:
+        on_step(obs, info, step)
+    obs, _, term, trunc, info = env.step(env.action_from_velocity(qdot))
+    return obs, info, term, trunc, info["time_s"], ctl.state is GraspState.ABORT
+
+
 def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
                 record: bool = True, *, source=None, set_name: str | None = None,
                 on_step: Callable[[dict, dict, dict], None] | None = None,
-                images: bool = True) -> EpisodeResult:
+                images: bool = True, latency_steps: int = LATENCY_STEPS) -> EpisodeResult:
     """One episode: the oracle's features (``detector`` and ``source`` None), a detector's
     (``detector``: anything with ``detect(image)``), or any feature ``source``.
 
@@ -241,7 +267,17 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     ``set_name`` fixes the episode's wire set (A or B; None: drawn from the seed).
     ``on_step(obs, info, step)`` is called on every control step before the action is applied
     (for videos); ``step`` is the recorded row.
+
+    ``latency_steps`` (L): the features of the frame taken at step k reach the controller at
+    step k + L, as on a robot whose camera, transfer and detection take L control periods
+    (the arm's joint readings stay current).  Until the first frame's features are in, the
+    arm waits for them (they are used for steps 0 to L).  With L ≥ 1 the source works on a
+    frame (on one worker thread, frames in order: the same episode every time) while the env
+    plays the next step.  Default ``LATENCY_STEPS`` (1); 0: the world waits for the
+    detector.
     """
+    if not (isinstance(latency_steps, int) and latency_steps >= 0):
+        raise ValueError(f"latency_steps must be an integer >= 0, not {latency_steps!r}")
     arm = arm or ArmModel()
     if source is None:
         source = OracleSource() if detector is None else DetectorSource(detector)
@@ -259,33 +295,34 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     n_wire = n_found = 0
     err_th: list[float] = []
     err_la: list[float] = []
-    while not (term or trunc):
-        f, raw = source(obs, info)
-        qdot = ctl.act(obs["qpos"].astype(float), f, t)
-        has = bool(info["has_wire"])
-        if has:
-            n_wire += 1
-            n_found += bool(raw["found"] if raw is not None else f.found)
-            if f.found:
-                err_th.append(abs(f.theta_deg - info["theta_deg"]))
-                err_la.append(abs(f.lambda_px - info["lambda_px"]))
-        step = {"t": round(t, 3), "state": ctl.state.value, "found": f.found,
-                "theta_deg": f.theta_deg, "lambda_px": f.lambda_px, "depth_m": f.depth_m,
-                "true_theta_deg": info["theta_deg"], "true_lambda_px": info["lambda_px"],
-                "true_depth_m": info["depth_m"], "has_wire": info["has_wire"],
-                "qpos": obs["qpos"].tolist(), "qvel": obs["qvel"].tolist(),
-                "qdot_cmd": qdot.tolist()}
-        if raw is not None:
-            step.update(det_found=raw["found"], det_theta_deg=raw["theta_deg"],
-                        det_lambda_px=raw["lambda_px"])
-        if record:
-            steps.append(step)
-        if on_step is not None:
-            on_step(obs, info, step)
-        obs, reward, term, trunc, info = env.step(env.action_from_velocity(qdot))
-        t = info["time_s"]
-        if ctl.state is GraspState.ABORT:
-            break
+    worker = ThreadPoolExecutor(1) if latency_steps else None
+    pending: deque = deque()  # (features being computed, the info of their frame)
+    used = None
+    try:
+        while not (term or trunc):
+            if worker is None:
+                f, raw = source(obs, info)
+                seen = info  # the frame the features are of
+            else:
+                pending.append((worker.submit(source, obs, info), info))
+                if used is None or len(pending) > latency_steps:
+                    fut, seen = pending.popleft()
+                    used = (*fut.result(), seen)
+                f, raw, seen = used
+            qdot = ctl.act(obs["qpos"].astype(float), f, t)
+            if seen["has_wire"]:
+                n_wire += 1
+                n_found += bool(raw["found"] if raw is not None else f.found)
+                if f.found:
+                    err_th.append(abs(f.theta_deg - seen["theta_deg"]))
+                    err_la.append(abs(f.lambda_px - seen["lambda_px"]))
+            obs, info, term, trunc, t, stop = _record_and_step(
+                env, ctl, obs, info, f, raw, qdot, t, steps if record else None, on_step)
+            if stop:
+                break
+    finally:
+        if worker is not None:
+            worker.shutdown(wait=True, cancel_futures=True)
     if on_step is not None:
         last = {"t": round(t, 3), "state": ctl.state.value, "found": False,
                 "theta_deg": NO_WIRE_THETA_DEG, "lambda_px": NO_WIRE_LAMBDA_PX,

@@ -37,8 +37,10 @@ STAGES = {
     "sky": "the sky and glare of the camera's pose (computed while the renderer draws)",
     "sensor": "sky composite and sensor model on the render",
     "labels": "the oracle's labels (wire line, visible wire pixels) and the observation",
-    "detector": "the feature source on the frame (a detector, or the oracle's truth)",
-    "controller": "the grasp controller and the loop's bookkeeping",
+    "detector": "the feature source on the frame (a detector, or the oracle's truth; with a "
+                "latency, on its worker thread while the env steps)",
+    "controller": "the grasp controller and the loop's bookkeeping (with a latency, also any "
+                  "wait for the features)",
     "env_step": "the whole env step (physics to labels)",
 }
 _ENV_STAGES = {"physics": "physics_s", "colour": "colour_s", "ids": "ids_s", "sky": "sky_s",
@@ -97,12 +99,15 @@ class _TimedSource:
 def _play_timed(runner: EpisodeRunner, task, images: bool) -> tuple[dict, list[dict]]:
     """One episode as ``EpisodeRunner.run`` plays it, with the stage seconds of every step."""
     env, source = _StageClock(runner.env), _TimedSource(runner.source(task.spec))
+    lat = task.spec.latency_steps
     res = run_episode(env, task.seed, arm=runner.arm, source=source, set_name=task.set,
-                      record=False, images=images)
-    # call k of the source precedes step k; the loop's own time is the rest of the gap
+                      record=False, images=images, latency_steps=lat)
+    # call k of the source precedes step k (with no latency; with one, it runs on the loop's
+    # worker during step k); the loop's own time is the rest of the gap between steps
     for row, detect in zip(env.rows, source.seconds, strict=False):
         row["detector"] = detect
-        row["controller"] = max(0.0, row.pop("between") - detect)
+        between = row.pop("between")
+        row["controller"] = between if lat else max(0.0, between - detect)
     return episode_row(task, res), env.rows
 
 
@@ -151,23 +156,27 @@ def bench_detector(frames: int, seed: int, model: str | None) -> dict:
 
 def bench_loop(episodes: int, seed: int) -> dict:
     """Real-time factor of the loop in this process: oracle, ahsl-plus and AHSL on the same
-    episodes."""
+    episodes, with the loop's latency (``LATENCY_STEPS``), and ahsl-plus without it (the
+    world waiting for the detector)."""
     runner = EpisodeRunner()
     res: dict = {}
     try:
         runner.run(episode_tasks(1, seed, SourceSpec("oracle"))[0])  # warm-up
         # the oracle as the campaign plays it (no camera image), the oracle with the image
         # rendered (what a looking source pays besides its detector), ahsl-plus and AHSL
+        plus0 = SourceSpec("detector", "ahsl-plus", latency_steps=0)
         for label, spec, images in (("oracle", SourceSpec("oracle"), False),
                                     ("oracle_rendered", SourceSpec("oracle"), True),
                                     ("ahsl-plus", SourceSpec("detector", "ahsl-plus"), True),
-                                    ("ahsl", SourceSpec("detector", "ahsl"), True)):
+                                    ("ahsl", SourceSpec("detector", "ahsl"), True),
+                                    ("ahsl-plus_no_latency", plus0, True)):
             played = [_play_timed(runner, t, images) for t in episode_tasks(episodes, seed, spec)]
             rows = [row for row, _ in played]
             steps = [st for _, sts in played for st in sts]
             sim_s = sum(float(r["sim_time_s"]) for r in rows)
             wall = sum(float(r["wall_s"]) for r in rows)
             res[label] = {"episodes": len(rows), "sim_s": sim_s, "wall_s": wall,
+                          "latency_steps": spec.latency_steps,
                           "realtime_factor": sim_s / wall,
                           "realtime_factor_median": statistics.median(
                               float(r["realtime_factor"]) for r in rows),
@@ -214,8 +223,8 @@ def stage_table(loop: dict) -> str:
     labels = list(loop)
     lines = ["loop stages, median ms per control step (" + ", ".join(
         f"{k}: {loop[k].get('steps', 0)} steps" for k in labels) + "):",
-             f"  {'stage':12s}" + "".join(f"{k:>17s}" for k in labels)]
+             f"  {'stage':12s}" + "".join(f"{k:>21s}" for k in labels)]
     for stage, what in STAGES.items():
         vals = [loop[k].get("stages_ms", {}).get(stage, float("nan")) for k in labels]
-        lines.append(f"  {stage:12s}" + "".join(f"{x:17.2f}" for x in vals) + f"   {what}")
+        lines.append(f"  {stage:12s}" + "".join(f"{x:21.2f}" for x in vals) + f"   {what}")
     return "\n".join(lines)

@@ -21,6 +21,7 @@ from sim.dataset import write_png
 from sim.generate import generate
 from sim.selfmask import build_self_mask
 
+from ..loop import LATENCY_STEPS
 from . import bench, demo, reproduce
 from .campaign import run_campaign
 from .episodes import SourceSpec, run_grasp, summary_table
@@ -90,6 +91,17 @@ def _workers(text: str) -> int:
     value = _positive_int(text)
     if value > 64:
         raise argparse.ArgumentTypeError(f"{text!r}: at most 64 workers")
+    return value
+
+
+def _latency(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 20:
+        raise argparse.ArgumentTypeError(f"{text!r}: give a whole number of control periods, "
+                                         "0 to 20")
     return value
 
 
@@ -197,11 +209,13 @@ def _source_spec(args: argparse.Namespace) -> SourceSpec:
         if args.model is not None and args.method not in TRAINABLE:
             raise UsageError(f"--model is for trained methods ({', '.join(TRAINABLE)}); "
                              f"{args.method} has no model file")
-        return SourceSpec("detector", args.method, args.model)
+        return SourceSpec("detector", args.method, args.model, latency_steps=args.latency_steps)
     if args.model is not None or args.method != DEFAULT_METHOD:
         raise UsageError("--method and --model choose the detector: use them with "
                          "--features detector")
-    return SourceSpec("perturbed", **errors) if perturbed else SourceSpec("oracle")
+    if perturbed:
+        return SourceSpec("perturbed", **errors, latency_steps=args.latency_steps)
+    return SourceSpec("oracle", latency_steps=args.latency_steps)
 
 
 def cmd_grasp(args: argparse.Namespace) -> int:
@@ -381,6 +395,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="oracle: constant error added to theta (degrees)")
     gr.add_argument("--bias-lambda", type=float, default=0.0, metavar="PX",
                     help="oracle: constant error added to lambda (pixels)")
+    gr.add_argument("--latency-steps", type=_latency, default=LATENCY_STEPS, metavar="N",
+                    help="control periods (50 ms) from a frame to its features reaching the "
+                         f"controller (default {LATENCY_STEPS}; 0: the world waits for the "
+                         "detector)")
     gr.add_argument("--workers", type=_workers, default=1,
                     help="worker processes, each with its own renderer (default 1)")
     gr.add_argument("--out", default="out/grasp",

@@ -28,7 +28,14 @@ from conventions import atomic_write_bytes
 from sim.distributed import ray_map
 
 from ..arm import ArmModel
-from ..loop import REASONS, DetectorSource, OracleSource, PerturbedOracleSource, run_episode
+from ..loop import (
+    LATENCY_STEPS,
+    REASONS,
+    DetectorSource,
+    OracleSource,
+    PerturbedOracleSource,
+    run_episode,
+)
 from .methods import DEFAULT_METHOD, make_loop_detector
 from .threads import one_thread_per_process
 from .video import record_episode
@@ -46,6 +53,8 @@ class SourceSpec:
     ``features``: ``oracle`` (ground truth, straight), ``detector`` (``method``, with ``model``
     for trained methods; None: the bundled model) or ``perturbed`` (the oracle's θ/λ with the
     given error, through the same tracker and range depth as a detector).
+    ``latency_steps``: control periods before a frame's features reach the controller
+    (``controller.loop.run_episode``).
     """
 
     features: str = "oracle"
@@ -56,11 +65,15 @@ class SourceSpec:
     dropout: float = 0.0
     bias_theta_deg: float = 0.0
     bias_lambda_px: float = 0.0
+    latency_steps: int = LATENCY_STEPS
 
     def __post_init__(self):
         if self.features not in ("oracle", "detector", "perturbed"):
             raise ValueError(f"features must be oracle, detector or perturbed, not "
                              f"{self.features!r}")
+        if not (isinstance(self.latency_steps, int) and self.latency_steps >= 0):
+            raise ValueError(f"latency_steps must be an integer >= 0, not "
+                             f"{self.latency_steps!r}")
 
     @property
     def looks(self) -> bool:
@@ -141,7 +154,7 @@ class EpisodeRunner:
             images = task.spec.looks or on_step is not None
         res = run_episode(self.env, task.seed, arm=self.arm, source=self.source(task.spec),
                           set_name=task.set, record=task.keep_steps, on_step=on_step,
-                          images=images)
+                          images=images, latency_steps=task.spec.latency_steps)
         return episode_row(task, res), res.steps
 
     def close(self) -> None:

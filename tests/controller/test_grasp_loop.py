@@ -1,6 +1,8 @@
 """The closed loop: the arm finds, aligns, approaches and grasps, within its limits, and the same
 seed gives the same episode whatever the number of workers."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -103,3 +105,48 @@ def test_a_broken_strand_by_the_grasp_point_is_not_taken_for_the_wire():
     near = [s for s in steps if s["true_depth_m"] < 0.15 and s["depth_m"] == s["depth_m"]]
     assert near
     assert max(abs(s["depth_m"] - s["true_depth_m"]) for s in near) < 0.003
+
+
+@pytest.fixture(scope="module")
+def plain_env():
+    import gymnasium as gym
+
+    import sim
+
+    env = gym.make(sim.ENV_ID).unwrapped
+    yield env
+    env.close()
+
+
+@pytest.mark.parametrize("latency", [0, 1, 2])
+def test_features_reach_the_controller_latency_steps_after_their_frame(plain_env, latency):
+    from controller.loop import run_episode
+
+    res = run_episode(plain_env, 101, images=False, latency_steps=latency)
+    assert res.success, res.reason
+    steps = res.steps
+    for k, s in enumerate(steps):
+        # the oracle's features of frame max(0, k - latency): the arm waits for the first one
+        frame = steps[max(0, k - latency)]
+        assert (s["theta_deg"], s["lambda_px"]) == \
+            (frame["true_theta_deg"], frame["true_lambda_px"]), k
+
+
+def test_an_episode_with_latency_is_the_same_every_time(plain_env):
+    """The source works on a worker thread while the env steps: its tracker and noise still
+    see the frames in order, so a seed gives one episode."""
+    from controller.loop import PerturbedOracleSource, run_episode
+
+    runs = [run_episode(plain_env, 102, images=False, latency_steps=1,
+                        source=PerturbedOracleSource(1.0, 2.0, dropout=0.2))
+            for _ in range(2)]
+    # (compared as text: a depth of nan, no beam hit, is not equal to itself)
+    assert json.dumps(runs[0].steps) == json.dumps(runs[1].steps) and runs[0].success
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, "1"])
+def test_a_bad_latency_is_refused(plain_env, bad):
+    from controller.loop import run_episode
+
+    with pytest.raises(ValueError, match="latency_steps"):
+        run_episode(plain_env, 101, images=False, latency_steps=bad)
