@@ -33,6 +33,7 @@ from conventions import atomic_path, atomic_write_bytes
 from sim.dataset import open_dataset
 from sim.generate import generate
 
+from ..loop import LATENCY_STEPS
 from .episodes import SourceSpec, episode_tasks, run_tasks, summarise, write_csv
 from .methods import METHODS, frame_inputs, make_detector
 
@@ -138,7 +139,9 @@ def write_report(out: Path, res: dict) -> Path:
         "",
         f"{res['episodes']} episodes per method (env seeds {res['seed']} to "
         f"{res['seed'] + res['episodes'] - 1}, set A's conditions for even episodes, B's for "
-        f"odd), the same for every method. Still-frame accuracy (docs/CONVENTIONS.md §1) on fresh "
+        f"odd), the same for every method; every source's features reach the controller "
+        f"{LATENCY_STEPS} control period(s) of 50 ms after their frame. Still-frame accuracy "
+        f"(docs/CONVENTIONS.md §1) on fresh "
         f"sets of {res['still_frames']} frames each. Wall time {res['wall_s'] / 60:.1f} min "
         f"with {res['workers']} worker(s).",
         "",
