@@ -36,7 +36,8 @@ from .arm import ArmModel
 from .grasp import CLOSED_ON_NOTHING, NOT_SEATED, Features, GraspController, GraspState
 from .tracking import LineTracker, TrackStatus
 
-__all__ = ["EpisodeResult", "run_episode", "LATENCY_STEPS", "features_from_oracle",
+__all__ = ["EpisodeResult", "run_episode", "LATENCY_STEPS", "check_latency_steps",
+           "features_from_oracle",
            "DepthFromRange", "OracleSource", "DetectorSource", "PerturbedOracleSource",
            "REASONS"]
 
@@ -46,6 +47,15 @@ MAX_PLAUSIBLE_THETA_DEG = 60.0
 # Control periods from a frame to the features of it reaching the controller (camera
 # exposure and transfer, detection): a real arm moves on while its detector works.
 LATENCY_STEPS = 1
+
+
+def check_latency_steps(value) -> int:
+    """``value`` if it is a valid latency (a whole number of control periods, >= 0)."""
+    if not (isinstance(value, int) and value >= 0):
+        raise ValueError(f"latency_steps must be an integer >= 0, not {value!r}")
+    return value
+
+
 REASONS = ("grasped", "timeout", "wire lost", "wire not found", "collision", CLOSED_ON_NOTHING,
            NOT_SEATED, "limit reached")
 
@@ -276,8 +286,7 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     plays the next step.  Default ``LATENCY_STEPS`` (1); 0: the world waits for the
     detector.
     """
-    if not (isinstance(latency_steps, int) and latency_steps >= 0):
-        raise ValueError(f"latency_steps must be an integer >= 0, not {latency_steps!r}")
+    check_latency_steps(latency_steps)
     arm = arm or ArmModel()
     if source is None:
         source = OracleSource() if detector is None else DetectorSource(detector)

@@ -34,6 +34,7 @@ from ..loop import (
     DetectorSource,
     OracleSource,
     PerturbedOracleSource,
+    check_latency_steps,
     run_episode,
 )
 from .methods import DEFAULT_METHOD, make_loop_detector
@@ -71,9 +72,7 @@ class SourceSpec:
         if self.features not in ("oracle", "detector", "perturbed"):
             raise ValueError(f"features must be oracle, detector or perturbed, not "
                              f"{self.features!r}")
-        if not (isinstance(self.latency_steps, int) and self.latency_steps >= 0):
-            raise ValueError(f"latency_steps must be an integer >= 0, not "
-                             f"{self.latency_steps!r}")
+        check_latency_steps(self.latency_steps)
 
     @property
     def looks(self) -> bool:

@@ -3,12 +3,15 @@ seed gives the same episode whatever the number of workers."""
 
 import json
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
+import sim
 from controller.app.episodes import EpisodeTask, SourceSpec, episode_tasks, run_tasks, summarise
 from controller.arm import ArmModel
 from controller.grasp import GraspState
+from controller.loop import PerturbedOracleSource, run_episode
 
 ORACLE_SEEDS = 100  # episodes 0..19 play env seeds 100..119
 
@@ -109,10 +112,6 @@ def test_a_broken_strand_by_the_grasp_point_is_not_taken_for_the_wire():
 
 @pytest.fixture(scope="module")
 def plain_env():
-    import gymnasium as gym
-
-    import sim
-
     env = gym.make(sim.ENV_ID).unwrapped
     yield env
     env.close()
@@ -120,8 +119,6 @@ def plain_env():
 
 @pytest.mark.parametrize("latency", [0, 1, 2])
 def test_features_reach_the_controller_latency_steps_after_their_frame(plain_env, latency):
-    from controller.loop import run_episode
-
     res = run_episode(plain_env, 101, images=False, latency_steps=latency)
     assert res.success, res.reason
     steps = res.steps
@@ -135,8 +132,6 @@ def test_features_reach_the_controller_latency_steps_after_their_frame(plain_env
 def test_an_episode_with_latency_is_the_same_every_time(plain_env):
     """The source works on a worker thread while the env steps: its tracker and noise still
     see the frames in order, so a seed gives one episode."""
-    from controller.loop import PerturbedOracleSource, run_episode
-
     runs = [run_episode(plain_env, 102, images=False, latency_steps=1,
                         source=PerturbedOracleSource(1.0, 2.0, dropout=0.2))
             for _ in range(2)]
@@ -146,7 +141,5 @@ def test_an_episode_with_latency_is_the_same_every_time(plain_env):
 
 @pytest.mark.parametrize("bad", [-1, 1.5, "1"])
 def test_a_bad_latency_is_refused(plain_env, bad):
-    from controller.loop import run_episode
-
     with pytest.raises(ValueError, match="latency_steps"):
         run_episode(plain_env, 101, images=False, latency_steps=bad)
