@@ -19,6 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 import detector
 from sim.config import frame_rng
 from sim.frames import FrameMaker
@@ -38,7 +40,8 @@ STAGES = {
     "sensor": "sky composite and sensor model on the render",
     "labels": "the oracle's labels (wire line, visible wire pixels) and the observation",
     "detector": "the feature source on the frame (a detector, or the oracle's truth; with a "
-                "latency, on its worker thread while the env steps)",
+                "latency, on its worker thread while the env steps; with the vision process, "
+                "that thread waits for the detector's process)",
     "controller": "the grasp controller and the loop's bookkeeping (with a latency, also any "
                   "wait for the features)",
     "env_step": "the whole env step (physics to labels)",
@@ -157,7 +160,8 @@ def bench_detector(frames: int, seed: int, model: str | None) -> dict:
 def bench_loop(episodes: int, seed: int) -> dict:
     """Real-time factor of the loop in this process: oracle, ahsl-plus and AHSL on the same
     episodes, with the loop's latency (``LATENCY_STEPS``), and ahsl-plus without it (the
-    world waiting for the detector)."""
+    world waiting for the detector) and with its detector in a process of its own
+    (``controller.vision``: the same episodes)."""
     runner = EpisodeRunner()
     res: dict = {}
     try:
@@ -165,11 +169,15 @@ def bench_loop(episodes: int, seed: int) -> dict:
         # the oracle as the campaign plays it (no camera image), the oracle with the image
         # rendered (what a looking source pays besides its detector), ahsl-plus and AHSL
         plus0 = SourceSpec("detector", "ahsl-plus", latency_steps=0)
+        plus_vp = SourceSpec("detector", "ahsl-plus", vision_process=True)
         for label, spec, images in (("oracle", SourceSpec("oracle"), False),
                                     ("oracle_rendered", SourceSpec("oracle"), True),
                                     ("ahsl-plus", SourceSpec("detector", "ahsl-plus"), True),
                                     ("ahsl", SourceSpec("detector", "ahsl"), True),
-                                    ("ahsl-plus_no_latency", plus0, True)):
+                                    ("ahsl-plus_no_latency", plus0, True),
+                                    ("ahsl-plus_vision_process", plus_vp, True)):
+            if spec.vision_process:  # its process started and warmed up outside the timing
+                runner.source(spec).detector.detect(np.zeros((240, 320, 3), np.uint8))
             played = [_play_timed(runner, t, images) for t in episode_tasks(episodes, seed, spec)]
             rows = [row for row, _ in played]
             steps = [st for _, sts in played for st in sts]
@@ -223,8 +231,8 @@ def stage_table(loop: dict) -> str:
     labels = list(loop)
     lines = ["loop stages, median ms per control step (" + ", ".join(
         f"{k}: {loop[k].get('steps', 0)} steps" for k in labels) + "):",
-             f"  {'stage':12s}" + "".join(f"{k:>21s}" for k in labels)]
+             f"  {'stage':12s}" + "".join(f"{k:>25s}" for k in labels)]
     for stage, what in STAGES.items():
         vals = [loop[k].get("stages_ms", {}).get(stage, float("nan")) for k in labels]
-        lines.append(f"  {stage:12s}" + "".join(f"{x:21.2f}" for x in vals) + f"   {what}")
+        lines.append(f"  {stage:12s}" + "".join(f"{x:25.2f}" for x in vals) + f"   {what}")
     return "\n".join(lines)

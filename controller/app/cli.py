@@ -209,7 +209,13 @@ def _source_spec(args: argparse.Namespace) -> SourceSpec:
         if args.model is not None and args.method not in TRAINABLE:
             raise UsageError(f"--model is for trained methods ({', '.join(TRAINABLE)}); "
                              f"{args.method} has no model file")
-        return SourceSpec("detector", args.method, args.model, latency_steps=args.latency_steps)
+        if args.vision_process and args.method == "rangefinder":
+            raise UsageError(f"--vision-process runs a vision method's detector in a process "
+                             f"of its own; {args.method} reads no image")
+        return SourceSpec("detector", args.method, args.model, latency_steps=args.latency_steps,
+                          vision_process=args.vision_process)
+    if args.vision_process:
+        raise UsageError("--vision-process is for a detector: use it with --features detector")
     if args.model is not None or args.method != DEFAULT_METHOD:
         raise UsageError("--method and --model choose the detector: use them with "
                          "--features detector")
@@ -399,6 +405,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="control periods (50 ms) from a frame to its features reaching the "
                          f"controller (default {LATENCY_STEPS}; 0: the world waits for the "
                          "detector)")
+    gr.add_argument("--vision-process", action="store_true",
+                    help="run the detector in a process of its own beside the env (the same "
+                         "features, frame for frame; one episode runner: --workers 1)")
     gr.add_argument("--workers", type=_workers, default=1,
                     help="worker processes, each with its own renderer (default 1)")
     gr.add_argument("--out", default="out/grasp",

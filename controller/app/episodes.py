@@ -37,6 +37,8 @@ from ..loop import (
     check_latency_steps,
     run_episode,
 )
+from ..vision import DetectorProcess
+from .errors import UsageError
 from .methods import DEFAULT_METHOD, make_loop_detector
 from .threads import one_thread_per_process
 from .video import record_episode
@@ -55,7 +57,9 @@ class SourceSpec:
     for trained methods; None: the bundled model) or ``perturbed`` (the oracle's θ/λ with the
     given error, through the same tracker and range depth as a detector).
     ``latency_steps``: control periods before a frame's features reach the controller
-    (``controller.loop.run_episode``).
+    (``controller.loop.run_episode``).  ``vision_process``: a vision method's detector runs in
+    a process of its own (``controller.vision.DetectorProcess``): the same features, frame
+    for frame, computed beside the env instead of taking turns with it for Python's lock.
     """
 
     features: str = "oracle"
@@ -67,12 +71,17 @@ class SourceSpec:
     bias_theta_deg: float = 0.0
     bias_lambda_px: float = 0.0
     latency_steps: int = LATENCY_STEPS
+    vision_process: bool = False
 
     def __post_init__(self):
         if self.features not in ("oracle", "detector", "perturbed"):
             raise ValueError(f"features must be oracle, detector or perturbed, not "
                              f"{self.features!r}")
         check_latency_steps(self.latency_steps)
+        if self.vision_process and not self.looks:
+            raise ValueError("a process of its own is for a vision method's detector (one "
+                             "that reads the camera image), not for "
+                             f"{self.label if self.features != 'detector' else self.method}")
 
     @property
     def looks(self) -> bool:
@@ -136,9 +145,12 @@ class EpisodeRunner:
         if spec.features == "perturbed":
             return PerturbedOracleSource(spec.sigma_theta_deg, spec.sigma_lambda_px,
                                          spec.dropout, spec.bias_theta_deg, spec.bias_lambda_px)
-        key = (spec.method, spec.model)
+        key = (spec.method, spec.model, spec.vision_process)
         if key not in self._detectors:
-            self._detectors[key] = _make_detector(spec)
+            det = _make_detector(spec)
+            if spec.vision_process:
+                det = DetectorProcess(det, initializer=one_thread_per_process)
+            self._detectors[key] = det
         det = self._detectors[key]
         if spec.method == "rangefinder":
             return DetectorSource(det, spec.method, beam_names=list(det.geometry.names),
@@ -157,6 +169,10 @@ class EpisodeRunner:
         return episode_row(task, res), res.steps
 
     def close(self) -> None:
+        for det in self._detectors.values():
+            if isinstance(det, DetectorProcess):
+                det.close()
+        self._detectors.clear()
         self.env.close()
 
 
@@ -310,6 +326,10 @@ def run_grasp(spec: SourceSpec, episodes: int, seed: int, out: Path, *, workers:
     """Episodes of one feature source: rows, step traces and the summary; writes
     ``episodes.csv`` and ``summary.json`` to ``out`` and, with ``video``, the first episode's
     video (played in this process)."""
+    if spec.vision_process and (ray_address is not None or (workers > 1 and episodes > 1)):
+        raise UsageError("the detector's own process is for one episode runner (--workers 1, "
+                         "no --ray): worker processes already share the cores, and a worker "
+                         "cannot start a process of its own")
     validate_spec(spec)
     tasks = episode_tasks(episodes, seed, spec, sets=sets, keep_steps=keep_steps)
     done = []

@@ -71,6 +71,9 @@ def test_video_has_every_step_of_episode_0_with_overlay(run):
     (["--model", "missing.npz"], "missing.npz"),
     (["--dropout", "1.5", "--features", "oracle"], "--dropout"),
     (["--seed", "-3"], "--seed"),
+    (["--vision-process", "--workers", "2", "--episodes", "2"], "--workers 1"),
+    (["--vision-process", "--features", "oracle"], "--features detector"),
+    (["--vision-process", "--method", "rangefinder"], "reads no image"),
 ])
 def test_bad_arguments_exit_2_with_one_line(refusal, tmp_path, monkeypatch, args, needle):
     monkeypatch.chdir(tmp_path)

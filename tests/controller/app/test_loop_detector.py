@@ -1,6 +1,7 @@
 """``controller.app.methods.make_loop_detector``: each method as the closed loop runs it."""
 
 import dataclasses
+import json
 import math
 
 import mujoco
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 
 import detector
+from controller.app.episodes import EpisodeRunner, SourceSpec, episode_tasks
 from controller.app.methods import (
     LOOP_MIN_PATCHES,
     METHODS,
@@ -107,3 +109,22 @@ def test_the_rangefinder_reads_the_robot_models_beams():
     assert got.found
     assert abs(got.theta_deg - theta) < 1.0 and abs(got.lambda_px - lam) < 1.0, \
         (got.theta_deg, got.lambda_px, theta, lam)
+
+
+@pytest.mark.slow
+def test_the_detector_in_its_own_process_plays_the_same_episode():
+    """``SourceSpec.vision_process``: the same features frame for frame, so the same episode."""
+    runner = EpisodeRunner()
+    try:
+        rows = []
+        for vp in (False, True):
+            task = episode_tasks(1, 1003, SourceSpec("detector", "ahsl-plus",
+                                                     vision_process=vp), keep_steps=True)[0]
+            row, steps = runner.run(task)
+            rows.append(({k: v for k, v in row.items()
+                          if k not in ("wall_s", "realtime_factor")}, steps))
+    finally:
+        runner.close()
+    # (compared as text: a depth of nan, no beam hit, is not equal to itself)
+    assert json.dumps(rows[0], default=str) == json.dumps(rows[1], default=str)
+    assert rows[0][0]["success"] == 1 and len(rows[0][1]) > 50
