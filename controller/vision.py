@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import pickle
+import signal
 from collections.abc import Callable
 from multiprocessing.connection import wait
 
@@ -33,7 +34,9 @@ class VisionProcessError(RuntimeError):
 
 
 def _serve(conn, payload: bytes, initializer) -> None:
-    """The child: run ``initializer``, load the detector, answer frames until told to stop."""
+    """The child: run ``initializer``, load the detector, answer frames until told to stop.
+    Ctrl-C is the parent's to handle: it stops this process (or the pipe's end does)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if initializer is not None:
         initializer()
     det = pickle.loads(payload)
@@ -41,19 +44,23 @@ def _serve(conn, payload: bytes, initializer) -> None:
     while True:
         try:
             msg = conn.recv()
-        except EOFError:  # the parent went away
+        except (EOFError, OSError):  # the parent went away
             return
         if msg is None:
             return
         image, kwargs = msg
         try:
-            conn.send(("ok", det.detect(image, **kwargs)))
+            answer = ("ok", det.detect(image, **kwargs))
         except Exception as exc:  # noqa: BLE001 - handed to the caller, who re-raises it
             try:
                 pickle.dumps(exc)
-                conn.send(("error", exc))
             except Exception:  # noqa: BLE001 - an exception that cannot travel
-                conn.send(("error", VisionProcessError(f"{type(exc).__name__}: {exc}")))
+                exc = VisionProcessError(f"{type(exc).__name__}: {exc}")
+            answer = ("error", exc)
+        try:
+            conn.send(answer)
+        except OSError:  # the parent went away
+            return
 
 
 class DetectorProcess:
