@@ -198,6 +198,17 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- closed loop
 def _source_spec(args: argparse.Namespace) -> SourceSpec:
+    spec = _features_spec(args)
+    if not args.vision_process:
+        return spec
+    if not spec.looks:  # SourceSpec's own rule, said in the command's words
+        raise UsageError(f"--vision-process runs a vision method's detector in a process of "
+                         f"its own; {spec.label} reads no image (use --features detector with "
+                         f"a method that looks)")
+    return dataclasses.replace(spec, vision_process=True)
+
+
+def _features_spec(args: argparse.Namespace) -> SourceSpec:
     errors = {"sigma_theta_deg": args.noise_theta, "sigma_lambda_px": args.noise_lambda,
               "dropout": args.dropout, "bias_theta_deg": args.bias_theta,
               "bias_lambda_px": args.bias_lambda}
@@ -209,13 +220,7 @@ def _source_spec(args: argparse.Namespace) -> SourceSpec:
         if args.model is not None and args.method not in TRAINABLE:
             raise UsageError(f"--model is for trained methods ({', '.join(TRAINABLE)}); "
                              f"{args.method} has no model file")
-        if args.vision_process and args.method == "rangefinder":
-            raise UsageError(f"--vision-process runs a vision method's detector in a process "
-                             f"of its own; {args.method} reads no image")
-        return SourceSpec("detector", args.method, args.model, latency_steps=args.latency_steps,
-                          vision_process=args.vision_process)
-    if args.vision_process:
-        raise UsageError("--vision-process is for a detector: use it with --features detector")
+        return SourceSpec("detector", args.method, args.model, latency_steps=args.latency_steps)
     if args.model is not None or args.method != DEFAULT_METHOD:
         raise UsageError("--method and --model choose the detector: use them with "
                          "--features detector")
