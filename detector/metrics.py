@@ -7,8 +7,10 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
+from conventions import line_from_theta_lambda
+
 __all__ = ["THETA_TOL_DEG", "LAMBDA_TOL_PX", "OUTCOMES", "theta_error_deg", "is_correct",
-           "outcome", "frame_groups", "patch_counts", "evaluate"]
+           "outcome", "frame_groups", "wire_halves_ratio", "patch_counts", "evaluate"]
 
 THETA_TOL_DEG = 3.0
 LAMBDA_TOL_PX = 5.0
@@ -52,12 +54,37 @@ def _bins(edges: tuple[float, ...], unit: str) -> list[str]:
     return [_bin(x, edges, unit) for x in (edges[0] - 1, *edges)] + ["no wire"]
 
 
-_ORDER = {"width": _bins(WIDTH_BINS_PX, "px"), "depth": _bins(DEPTH_BINS_M, "m")}
+HALVES_MIN_RATIO = 0.5  # below: one half of the wire hidden (see wire_halves_ratio)
+HALVES_GROUPS = ("both halves in view", "one half hidden", "no wire")
+_ORDER = {"width": _bins(WIDTH_BINS_PX, "px"), "depth": _bins(DEPTH_BINS_M, "m"),
+          "halves": list(HALVES_GROUPS)}
 
 
-def frame_groups(label: Mapping) -> dict[str, str]:
+def wire_halves_ratio(mask: np.ndarray, label: Mapping) -> float:
+    """How much of each half of the wire's width is in view: the visible wire pixels (``mask``
+    nonzero) more than a quarter of the wire's width (``wire_width_px``) off its true axis
+    (θ, λ of ``label``) on the one side, over those on the other (smaller / larger, 0 to 1;
+    1 when neither side has any).
+
+    Near 1 for a wire seen whole, even where it is cut short or hidden over part of its
+    length; near 0 when something in front of it (a damper's messenger cable or weight, lying
+    along it) hides one half over all of its visible run, so that what is in view is a sliver
+    whose own centre line is up to half a width off the axis: the axis is then not where the
+    visible wire is, whatever the line step."""
+    p, d = line_from_theta_lambda(float(label["theta_deg"]), float(label["lambda_px"]),
+                                  mask.shape[1], mask.shape[0])
+    v, u = np.nonzero(np.asarray(mask))
+    off = (u - float(p[0])) * -float(d[1]) + (v - float(p[1])) * float(d[0])
+    q = float(label["wire_width_px"]) / 4.0
+    a, b = int((off > q).sum()), int((off < -q).sum())
+    return min(a, b) / max(a, b) if max(a, b) else 1.0
+
+
+def frame_groups(label: Mapping, mask: np.ndarray | None = None) -> dict[str, str]:
     """The groups a frame is counted in for the breakdowns: wire width and depth (wire frames;
-    "no wire" otherwise), lighting bucket, obstacle and set (when the label has them)."""
+    "no wire" otherwise), lighting bucket, obstacle and set (when the label has them) and,
+    with the frame's wire ``mask``, whether both halves of the wire's width are in view
+    (:func:`wire_halves_ratio` at least ``HALVES_MIN_RATIO``) or one half is hidden."""
     has = bool(int(label["has_wire"]))
     out = {"width": _bin(float(label["wire_width_px"]), WIDTH_BINS_PX, "px") if has and
            "wire_width_px" in label else "no wire",
@@ -66,6 +93,12 @@ def frame_groups(label: Mapping) -> dict[str, str]:
     for key, name in (("light", "light_bucket"), ("obstacle", "obstacle"), ("set", "set")):
         if label.get(name) not in (None, ""):
             out[key] = str(label[name])
+    if mask is not None:
+        if not has or "wire_width_px" not in label:
+            out["halves"] = HALVES_GROUPS[2]
+        else:
+            r = wire_halves_ratio(mask, label)
+            out["halves"] = HALVES_GROUPS[0 if r >= HALVES_MIN_RATIO else 1]
     return out
 
 
@@ -126,7 +159,8 @@ def evaluate(
     Returns a JSON-able dict: method, n, correct, accuracy, ms_per_frame (time inside
     ``detect_fn`` only); wire / no_wire {n, correct, accuracy}; misses, wrong_line,
     false_alarms; mean_abs_dtheta_deg / mean_abs_dlambda_px over wire frames where a line was
-    found; ``by`` {width, depth, light, obstacle, set: {group: {n, correct, accuracy}}} (and
+    found; ``by`` {width, depth, light, obstacle, set and, with masks, halves: {group: {n,
+    correct, accuracy}}} (and
     by_light_bucket, the light breakdown); with masks and a patch method, ``patches``
     {true_positive_rate, false_positive_rate, precision, per_frame_false, per_frame_true};
     and ``frames``, one record per frame (index, outcome, found, θ, λ, errors).
@@ -164,7 +198,7 @@ def evaluate(
             dtheta.append(rec["dtheta_deg"])
             dlambda.append(rec["dlambda_px"])
         records.append(rec)
-        for key, grp in frame_groups(label).items():
+        for key, grp in frame_groups(label, mask).items():
             b = by.setdefault(key, {}).setdefault(grp, [0, 0])
             b[0] += 1
             b[1] += ok

@@ -127,7 +127,8 @@ def format_evaluation(res: dict) -> str:
     if parts:
         lines.append("  frames with a wire / without: " + ", ".join(parts))
     for key, title in (("width", "by wire width"), ("depth", "by depth"),
-                       ("light", "by lighting"), ("obstacle", "by obstacle"), ("set", "by set")):
+                       ("light", "by lighting"), ("obstacle", "by obstacle"), ("set", "by set"),
+                       ("halves", "by the wire's halves in view")):
         groups = res.get("by", {}).get(key)
         if groups:
             lines.append(f"  {title}: " + ", ".join(

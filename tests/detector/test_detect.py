@@ -8,6 +8,8 @@ import pytest
 from conftest import draw_frame
 
 import detector
+from conventions import line_from_theta_lambda
+from detector.metrics import frame_groups, wire_halves_ratio
 
 
 def test_missing_bundled_model_says_reinstall(monkeypatch, tmp_path):
@@ -86,6 +88,9 @@ def test_evaluate_breaks_the_accuracy_down_and_counts_patches():
     assert by["set"] == {"A": {"n": 1, "correct": 1, "accuracy": 1.0},
                          "B": {"n": 1, "correct": 0, "accuracy": 0.0}}
     assert by["obstacle"]["damper"]["correct"] == 0
+    # with λ = 9 the true axis is 9 px left of the mask's band: all of it is on one side
+    assert by["halves"] == {"both halves in view": {"n": 1, "correct": 1, "accuracy": 1.0},
+                            "one half hidden": {"n": 1, "correct": 0, "accuracy": 0.0}}
     # per frame 3 wire patches (2 found), 2 background ones (1 called wire)
     p = res["patches"]
     assert p["frames"] == 2 and p["per_frame_true"] == 3 and p["per_frame_false"] == 1
@@ -97,6 +102,32 @@ def test_evaluate_breaks_the_accuracy_down_and_counts_patches():
                               patch_size=12)
     p2 = detector.evaluate(lambda d: d, [(det2, frames[0][1], mask)])["patches"]
     assert p2["false_positive_rate"] == 0.0 and p2["precision"] == 1.0
+
+
+def _band_mask(theta_deg, lambda_px, width_px, keep=lambda off, t: True, shape=(240, 320)):
+    """The pixels within width/2 of the line (θ, λ) for which keep(offset across, t along)."""
+    p, d = line_from_theta_lambda(theta_deg, lambda_px, shape[1], shape[0])
+    v, u = np.mgrid[:shape[0], :shape[1]]
+    off = (u - p[0]) * -d[1] + (v - p[1]) * d[0]
+    t = (u - p[0]) * d[0] + (v - p[1]) * d[1]
+    return ((np.abs(off) <= width_px / 2) & keep(off, t)).astype(np.uint8) * 255
+
+
+def test_wire_halves_ratio_tells_a_hidden_half_from_a_short_wire():
+    lab = {"has_wire": 1, "theta_deg": 30.0, "lambda_px": -20.0, "wire_width_px": 20.0}
+    whole = _band_mask(30.0, -20.0, 20.0)
+    assert wire_halves_ratio(whole, lab) > 0.9
+    # cut short along its length, or hidden over part of it: both halves still in view
+    short = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: (t > 10) & (t < 60))
+    assert wire_halves_ratio(short, lab) > 0.9
+    # a cable in front of it hides one half (and a bit more) over its whole visible run
+    sliver = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: off > 2)
+    assert wire_halves_ratio(sliver, lab) == 0.0
+    assert frame_groups(lab, whole)["halves"] == "both halves in view"
+    assert frame_groups(lab, sliver)["halves"] == "one half hidden"
+    assert frame_groups({"has_wire": 0, "theta_deg": 0.0, "lambda_px": 1000.0},
+                        np.zeros((240, 320), np.uint8))["halves"] == "no wire"
+    assert "halves" not in frame_groups(lab)  # no mask, no such breakdown
 
 
 def test_evaluate_scores_the_trained_detector(trained):
