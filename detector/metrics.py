@@ -67,10 +67,10 @@ def wire_halves_ratio(mask: np.ndarray, label: Mapping) -> float:
     1 when neither side has any).
 
     Near 1 for a wire seen whole, even where it is cut short or hidden over part of its
-    length; near 0 when something in front of it (a damper's messenger cable or weight, lying
-    along it) hides one half over all of its visible run, so that what is in view is a sliver
-    whose own centre line is up to half a width off the axis: the axis is then not where the
-    visible wire is, whatever the line step."""
+    length; near 0 when one half is hidden over all of its visible run, by something in front
+    of it lying along it (a damper's messenger cable or weight) or by the image border, so
+    that what is in view is a sliver whose own centre line is up to half a width off the
+    axis: the axis is then not where the visible wire is, whatever the line step."""
     p, d = line_from_theta_lambda(float(label["theta_deg"]), float(label["lambda_px"]),
                                   mask.shape[1], mask.shape[0])
     v, u = np.nonzero(np.asarray(mask))
@@ -163,7 +163,8 @@ def evaluate(
     correct, accuracy}}} (and
     by_light_bucket, the light breakdown); with masks and a patch method, ``patches``
     {true_positive_rate, false_positive_rate, precision, per_frame_false, per_frame_true};
-    and ``frames``, one record per frame (index, outcome, found, θ, λ, errors).
+    and ``frames``, one record per frame (index, outcome, found, θ, λ, errors and, with
+    masks, its ``halves`` group).
     """
     n = correct = 0
     counts = dict.fromkeys(OUTCOMES, 0)
@@ -197,8 +198,11 @@ def evaluate(
             rec["dlambda_px"] = abs(float(d.lambda_px) - float(label["lambda_px"]))
             dtheta.append(rec["dtheta_deg"])
             dlambda.append(rec["dlambda_px"])
+        in_groups = frame_groups(label, mask)
+        if "halves" in in_groups:
+            rec["halves"] = in_groups["halves"]
         records.append(rec)
-        for key, grp in frame_groups(label, mask).items():
+        for key, grp in in_groups.items():
             b = by.setdefault(key, {}).setdefault(grp, [0, 0])
             b[0] += 1
             b[1] += ok

@@ -79,7 +79,7 @@ def worst_frames(records: list[dict], count: int = GALLERY_FRAMES) -> list[dict]
     return sorted(records, key=badness)[:count]
 
 
-def _tile(image: np.ndarray, row: dict, d, outcome: str) -> np.ndarray:
+def _tile(image: np.ndarray, row: dict, d, rec: dict) -> np.ndarray:
     img = np.ascontiguousarray(image.copy())
     for (u, v), inl in zip(np.rint(d.centres_uv).astype(int), d.inliers, strict=False):
         cv2.circle(img, (int(u), int(v)), 2, (0, 230, 255) if inl else (255, 200, 0), -1)
@@ -89,9 +89,12 @@ def _tile(image: np.ndarray, row: dict, d, outcome: str) -> np.ndarray:
         draw_line(img, d.theta_deg, d.lambda_px, (255, 0, 255))
     if int(row["has_wire"]) and d.found:
         dt = detector.metrics.theta_error_deg(d.theta_deg, row["theta_deg"])
-        text = f"{outcome}: d_th {dt:.1f} d_la {abs(d.lambda_px - float(row['lambda_px'])):.0f}"
+        text = (f"{rec['outcome']}: d_th {dt:.1f} "
+                f"d_la {abs(d.lambda_px - float(row['lambda_px'])):.0f}")
     else:
-        text = outcome
+        text = rec["outcome"]
+    if rec.get("halves") == "one half hidden":
+        text += " (half hidden)"
     text = f"#{row['index']} {row.get('set', '')} {text}"
     for colour, width in (((0, 0, 0), 3), ((255, 255, 255), 1)):
         cv2.putText(img, text, (4, img.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour,
@@ -103,7 +106,8 @@ def gallery(detect, ds, records: list[dict], path: str | Path,
             count: int = GALLERY_FRAMES) -> Path:
     """The worst frames of an evaluation in a grid PNG at ``path``: each with the true line
     (green), the detected line (magenta), the positive patches (orange dots; cyan: the line's
-    inliers) and why it is wrong (miss, wrong line, false alarm) with its errors;
+    inliers) and why it is wrong (miss, wrong line, false alarm) with its errors, marked
+    "half hidden" where one half of the wire is hidden along its visible run;
     ``detect(image, k)`` answers frame ``k`` of ``ds`` as the evaluation did."""
     worst = worst_frames(records, count)
     by_index = {int(r["index"]): k for k, r in enumerate(ds.rows)}
@@ -111,7 +115,7 @@ def gallery(detect, ds, records: list[dict], path: str | Path,
     for rec in worst:
         k = by_index[int(rec["index"])]
         image = ds.image(k)
-        tiles.append(_tile(image, ds.rows[k], detect(image, k), rec["outcome"]))
+        tiles.append(_tile(image, ds.rows[k], detect(image, k), rec))
     if not tiles:
         raise UsageError("the evaluation has no frames to draw")
     return contact_sheet(tiles, path, columns=4)

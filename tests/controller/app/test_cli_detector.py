@@ -2,11 +2,12 @@
 
 import json
 
+import cv2
 import numpy as np
 import pytest
 
 import detector
-from controller.app.evaluation import evaluate_dataset
+from controller.app.evaluation import evaluate_dataset, worst_frames
 from sim.dataset import open_dataset, write_png
 from sim.generate import generate
 
@@ -67,6 +68,29 @@ def test_the_default_train_gives_a_usable_model(cli, small_sets, tmp_path):
         none = sum(not int(r["has_wire"]) for r in ds.rows) / len(ds)
         acc = _accuracy("ahsl-plus", small_sets / s, str(model))
         assert acc >= TRAINED_MIN and acc > none + 0.5, (s, acc, none)
+
+
+@pytest.mark.slow
+def test_gallery_draws_the_worst_frames_and_each_frame_has_its_groups(cli, small_sets, tmp_path):
+    png, out = tmp_path / "worst.png", tmp_path / "eval.json"
+    r = cli("evaluate", "--data", str(small_sets / "B"), "--limit", "10", "--gallery", str(png),
+            "--json", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "by the wire's halves in view: " in r.stdout
+    res = json.loads(out.read_text())
+    ds = open_dataset(small_sets / "B")
+    halves = res["by"]["halves"]
+    assert sum(g["n"] for g in halves.values()) == 10
+    assert set(halves) <= {"both halves in view", "one half hidden", "no wire"}
+    for rec, row in zip(res["frames"], ds.rows, strict=False):
+        assert (rec["halves"] == "no wire") == (not int(row["has_wire"]))
+    # ten frames in rows of four tiles, the worst first: its tile is that frame, drawn on
+    sheet = cv2.cvtColor(cv2.imread(str(png)), cv2.COLOR_BGR2RGB)
+    assert sheet.shape == (3 * (240 + 2), 4 * (320 + 2), 3)
+    worst = worst_frames(res["frames"])[0]
+    tile = sheet[:240, :320]
+    same = [np.mean(tile == ds.image(k)) for k in range(10)]
+    assert int(np.argmax(same)) == worst["index"] and max(same) > 0.8, same
 
 
 @pytest.mark.slow
