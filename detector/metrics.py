@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
-from conventions import line_from_theta_lambda
+from .line import line_from_theta_lambda
 
 __all__ = ["THETA_TOL_DEG", "LAMBDA_TOL_PX", "OUTCOMES", "theta_error_deg", "is_correct",
            "outcome", "frame_groups", "wire_halves_ratio", "patch_counts", "evaluate"]
@@ -71,9 +71,10 @@ def wire_halves_ratio(mask: np.ndarray, label: Mapping) -> float:
     of it lying along it (a damper's messenger cable or weight) or by the image border, so
     that what is in view is a sliver whose own centre line is up to half a width off the
     axis: the axis is then not where the visible wire is, whatever the line step."""
+    mask = np.asarray(mask)
     p, d = line_from_theta_lambda(float(label["theta_deg"]), float(label["lambda_px"]),
-                                  mask.shape[1], mask.shape[0])
-    v, u = np.nonzero(np.asarray(mask))
+                                  mask.shape[:2])
+    v, u = np.nonzero(mask)
     off = (u - float(p[0])) * -float(d[1]) + (v - float(p[1])) * float(d[0])
     q = float(label["wire_width_px"]) / 4.0
     a, b = int((off > q).sum()), int((off < -q).sum())
