@@ -30,7 +30,7 @@ from .plus import AhslPlus, load_plus
 from .plustrain import train_plus
 from .robot import robot_mask
 from .svm import RBFDecision, fit_svm
-from .train import choose_thresholds, sample_boxes, train
+from .train import RANSAC_BAND_STRIDES, choose_thresholds, sample_boxes, train
 
 __all__ = [
     "DetectorError",
@@ -58,6 +58,7 @@ __all__ = [
     "train",
     "sample_boxes",
     "choose_thresholds",
+    "RANSAC_BAND_STRIDES",
     "evaluate",
     "is_correct",
     "run_bench",

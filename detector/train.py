@@ -9,9 +9,20 @@
 - ``labels``: (K,) in {+1 (wire), −1 (background)};
 - ``truth`` (optional): a mapping with ``has_wire, theta_deg, lambda_px`` (docs/CONVENTIONS.md
   §3) for
-  the whole frame. Frames with truth are used after fitting to choose the no-wire thresholds
-  (``min_positives``, ``min_inliers``) on their full-grid detections
-  (:func:`choose_thresholds`); with no truth at all the defaults of :class:`Params` stay.
+  the whole frame. Frames with truth are used after fitting to choose the line step's free
+  knobs on their full-grid detections: the no-wire thresholds (``min_positives``,
+  ``min_inliers``, :func:`choose_thresholds`) and, unless given, RANSAC's inlier distance
+  (``ransac_threshold_px``, from ``RANSAC_BAND_STRIDES``); with no truth at all the defaults of
+  :class:`Params` stay and the inlier distance is one stride.
+
+RANSAC's inlier distance, read from the paper: §2.4.2 gives the iteration count (eq. 17) but
+no distance; its inliers are the candidate patches "which lie in the area of ground wire" and
+its outliers those "outside the area of the ground wire".  The wire's area is as wide as the
+wire in view (12 to 37 px in sets A and B, wider near the grasp), so the distance is chosen
+like the paper's other empirical settings: on the training frames, the one of one to three
+strides that gives the most accurate frames (the winner is refined by total least squares
+through its inliers, so a band as wide as the wire puts the line on its centre, where a band
+of one stride takes one edge of a wide wire).
 
 Each image is filtered once and its LBP computed once; features are read at its boxes.
 """
@@ -29,14 +40,17 @@ from .filter import _homomorphic
 from .lbp import _lbp_codes
 from .metrics import is_correct
 from .patches import check_boxes, stride
+from .robot import resolve_ignore
 from .svm import fit_svm
 
 __all__ = [
     "train", "sample_boxes", "choose_thresholds", "iter_samples", "initial_subset",
-    "THRESHOLD_CANDIDATES",
+    "THRESHOLD_CANDIDATES", "RANSAC_BAND_STRIDES",
 ]
 
 THRESHOLD_CANDIDATES = tuple(range(2, 61))
+#: RANSAC inlier distances tried when ``train`` is not given one, in strides of the grid
+RANSAC_BAND_STRIDES = (1.0, 1.5, 2.0, 2.5, 3.0)
 
 
 def sample_boxes(
@@ -129,7 +143,9 @@ def train(
     """Fit an AHSL detector; see the module docstring for ``samples``.
 
     Defaults (C, γ) = the paper's (2.0, 45.2); ``grid_search`` tunes them by cross-validation.
-    ``ransac_threshold_px`` defaults to the stride s = round(0.75 m).
+    ``ransac_threshold_px``: RANSAC's inlier distance; by default the one of
+    ``RANSAC_BAND_STRIDES`` × the stride s = round(0.75 m) that is most accurate on the frames
+    with truth (one stride when none has truth).
 
     ``per_image``: when given, each sample's boxes are a labelled *pool* (labels +1, −1, or 0
     for "leave out"); the first fit uses at most ``per_image`` of them per image (up to a
@@ -207,13 +223,17 @@ def train(
     summary["n_images"] = n_images
     det = Detector(decision, params, summary)
     if prepared:
-        a, b, acc = _select_thresholds(det, prepared)
-        det = det.with_params(min_positives=a, min_inliers=b)
+        bands = ([float(ransac_threshold_px)] if ransac_threshold_px is not None
+                 else [k * stride(m) for k in RANSAC_BAND_STRIDES])
+        t, a, b, acc, by_band = _select_line_step(det, prepared, bands)
+        det = det.with_params(ransac_threshold_px=t, min_positives=a, min_inliers=b)
         det.training.update(
             threshold_frames=len(prepared),
             threshold_train_accuracy=acc,
             min_positives=a,
             min_inliers=b,
+            ransac_threshold_px=t,
+            ransac_threshold_train_accuracy=by_band,
         )
     return det
 
@@ -255,18 +275,28 @@ def initial_subset(labels: np.ndarray, per_image: int, rng: np.random.Generator)
     return out
 
 
-def _select_thresholds(det: Detector, prepared) -> tuple[int, int, float]:
-    loose = det.with_params(min_positives=2, min_inliers=2)
-    records = []
+def _select_line_step(det: Detector, prepared, bands) -> tuple[float, int, int, float, dict]:
+    """(inlier distance, min_positives, min_inliers, accuracy, {distance: accuracy}): for
+    each RANSAC inlier distance in ``bands`` the no-wire thresholds that maximise the frame
+    accuracy on ``prepared`` (the SVM's decisions computed once a frame); the most accurate
+    distance wins (ties: the smaller)."""
+    records = {t: [] for t in bands}
     for gray, truth in prepared:
-        d = loose.detect(gray)
-        records.append(
-            {
-                "n_positives": d.n_positives,
-                "n_inliers": d.n_inliers,
-                "fit_ok": d.found and is_correct(True, d.theta_deg, d.lambda_px,
-                                                 {**truth, "has_wire": 1}),
-                "has_wire": bool(int(truth["has_wire"])),
-            }
-        )  # fmt: skip
-    return choose_thresholds(records)
+        boxes, dec, shape, c = det.patch_decisions(gray)
+        ignore = resolve_ignore(None, shape)
+        for t in bands:
+            loose = det.with_params(ransac_threshold_px=t, min_positives=2, min_inliers=2)
+            d = loose.detection_from_decisions(boxes, dec, shape, c, ignore=ignore)
+            records[t].append(
+                {
+                    "n_positives": d.n_positives,
+                    "n_inliers": d.n_inliers,
+                    "fit_ok": d.found and is_correct(True, d.theta_deg, d.lambda_px,
+                                                     {**truth, "has_wire": 1}),
+                    "has_wire": bool(int(truth["has_wire"])),
+                }
+            )  # fmt: skip
+    chosen = {t: choose_thresholds(records[t]) for t in bands}
+    best = max(bands, key=lambda t: (chosen[t][2], -t))
+    a, b, acc = chosen[best]
+    return float(best), a, b, acc, {f"{t:g}": round(chosen[t][2], 4) for t in bands}

@@ -9,7 +9,7 @@ from conftest import draw_frame
 
 import detector
 from conventions import line_from_theta_lambda
-from detector.metrics import frame_groups, wire_halves_ratio
+from detector.metrics import frame_groups, oracle_patch_labels, wire_halves_ratio
 
 
 def test_missing_bundled_model_says_reinstall(monkeypatch, tmp_path):
@@ -161,3 +161,35 @@ def test_choose_thresholds():
             {"n_positives": 6, "n_inliers": 3, "fit_ok": False, "has_wire": False}]  # fmt: skip
     a, b, acc = detector.choose_thresholds(recs)
     assert acc == 1.0 and (6 < a <= 40 or 3 < b <= 30)
+
+
+def test_ransac_inlier_band_is_chosen_on_the_training_frames_and_centres_a_wide_wire():
+    """§2.4.2's inliers are the patches "in the area of ground wire" and gives no distance:
+    train picks RANSAC's inlier distance on its frames, and a band as wide as the wire puts the
+    line on its centre, where one stride (9 px) tilts it along one side of a 40 px wire."""
+    rng = np.random.default_rng(5)
+    samples = []
+    for th, lam, bright in [(-15, 20, True), (10, -30, False), (25, 0, True), (0, 40, False),
+                            (-30, -20, True), (5, 10, True)]:
+        img, mask, label = draw_frame(th, lam, rng=rng, bright=bright, width=40.0)
+        boxes, labels = detector.sample_boxes(mask, 12, n_pos=60, n_neg=80, rng=rng)
+        samples.append((img, boxes, labels, label))
+    det = detector.train(samples, rng=0)
+    by_band = det.training["ransac_threshold_train_accuracy"]
+    assert set(by_band) == {f"{k * detector.stride(12):g}" for k in detector.RANSAC_BAND_STRIDES}
+    chosen = det.params.ransac_threshold_px
+    assert by_band[f"{chosen:g}"] == max(by_band.values()) > by_band["9"] + 0.5
+    assert det.training["threshold_train_accuracy"] == pytest.approx(by_band[f"{chosen:g}"],
+                                                                     abs=1e-4)
+    assert detector.train(samples, rng=0, ransac_threshold_px=9.0).params.ransac_threshold_px == 9
+    tilted = 0
+    for _ in range(6):
+        img, mask, label = draw_frame(rng.uniform(-30, 30), rng.uniform(-50, 50), rng=rng,
+                                      width=40.0)
+        pos = oracle_patch_labels(mask, det.grid_boxes(img.shape), 12)
+        wide, narrow = (det.with_params(ransac_threshold_px=t, min_positives=4, min_inliers=4)
+                        .detection_from_patch_labels(img, pos) for t in (chosen, 9.0))
+        assert abs(wide.theta_deg - label["theta_deg"]) <= 2.0
+        assert abs(wide.lambda_px - label["lambda_px"]) <= 2.0
+        tilted += abs(narrow.theta_deg - label["theta_deg"]) > 3.0
+    assert tilted >= 3
