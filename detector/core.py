@@ -27,8 +27,13 @@ from .svm import RBFDecision
 
 __all__ = [
     "Detection", "Params", "Detector", "PatchGrid", "load", "bundled_model_path",
-    "detection_from_centres", "with_patches",
+    "detection_from_centres", "with_patches", "MIN_LINE_PATCHES",
 ]
+
+#: The fewest patches a line of a model trained by this version must hold (and the fewest
+#: positives a frame must have): four strides of a wire three patches wide, or twelve strides
+#: (108 px) of a narrow one.
+MIN_LINE_PATCHES = 12
 
 #: The file name of each trained method's bundled model in ``assets/models``.
 BUNDLED_MODELS = {"ahsl": "ahsl_default.npz", "ahsl-plus": "ahslplus_default.npz",
@@ -46,7 +51,12 @@ class Params:
     """Every knob of the method; stored in the model file's metadata.
 
     ``min_positives`` / ``min_inliers``: a frame with fewer positive patches, or fewer RANSAC
-    inliers, is "no wire" (chosen on training frames by :func:`detector.choose_thresholds`).
+    inliers, is "no wire"; ``min_share``: so is a frame whose line holds less than that share
+    of the positive patches.  A model trained by this version keeps both counts at
+    ``MIN_LINE_PATCHES`` and chooses the share on its training frames (:func:`detector.train`):
+    a share does not hold a better classifier back, where counts chosen for one classifier's
+    false positives turn away a short wire that a better one finds (older models: counts
+    chosen by :func:`detector.choose_thresholds`, share 0).
     ``ransac_iterations`` None means eq. 17, adaptive: k = 11 for the paper's ε = 0.5, more
     when the consensus found holds a smaller share, up to ``detector.line.MAX_ITERATIONS``
     (400); a number fixes k (the paper used 15).
@@ -67,6 +77,7 @@ class Params:
     max_abs_theta_deg: float = 89.0
     class_weight_pos: float = 1.0  # the SVM's C for wire patches is C x this (class balance)
     centre_pairs: bool = False  # centre the line between two edge bands (line.centre_edge_pair)
+    min_share: float = 0.0
 
     def __post_init__(self):
         check_choice("filter", self.filter, _filter.MODES)
@@ -74,6 +85,8 @@ class Params:
         check_int("P", self.P, 1, 64)
         check_int("min_positives", self.min_positives, 2)
         check_int("min_inliers", self.min_inliers, 2)
+        if not 0.0 <= float(self.min_share) <= 1.0:
+            raise DetectorError(f"min_share must be in [0, 1], got {self.min_share}")
         if not 0.0 <= float(self.beta) <= 1.0:
             raise DetectorError(f"beta must be in [0, 1], got {self.beta}")
         if not float(self.R) > 0:
@@ -128,6 +141,7 @@ def detection_from_centres(
     iterations: int | None,
     min_positives: int,
     min_inliers: int,
+    min_share: float = 0.0,
     max_abs_theta_deg: float = 89.0,
     c: float = float("nan"),
     rng=None,
@@ -137,7 +151,8 @@ def detection_from_centres(
     """RANSAC line through the wire patches' centres → :class:`Detection`, AHSL's rule.
 
     Found when there are at least ``min_positives`` centres, the line holds at least
-    ``min_inliers`` of them and it is not (nearly) horizontal. ``rng`` seeds RANSAC (default 0).
+    ``min_inliers`` of them and at least the share ``min_share`` of them, and it is not
+    (nearly) horizontal. ``rng`` seeds RANSAC (default 0).
     ``centre_pairs``: centre the line between the wire's two edge bands
     (:func:`detector.line.centre_edge_pair`). ``ignore``: an (H, W) bool mask of pixels to
     disregard (e.g. the robot's own gripper in view); centres on it are dropped.
@@ -162,7 +177,8 @@ def detection_from_centres(
         inliers=fit.inliers if fit else np.zeros(len(centres), dtype=bool),
         c=c,
     )
-    found = theta_lam is not None and len(centres) >= min_positives and n_in >= min_inliers
+    found = (theta_lam is not None and len(centres) >= min_positives and n_in >= min_inliers
+             and n_in >= min_share * len(centres))
     if not found:
         return Detection(False, **common)
     return Detection(
@@ -265,7 +281,7 @@ class Detector(PatchGrid):
         d = detection_from_centres(
             box_centres_uv(boxes[dec > 0], p.m), shape, n_patches=len(boxes),
             threshold_px=p.ransac_threshold_px, iterations=p.ransac_iterations,
-            min_positives=p.min_positives, min_inliers=p.min_inliers,
+            min_positives=p.min_positives, min_inliers=p.min_inliers, min_share=p.min_share,
             max_abs_theta_deg=p.max_abs_theta_deg, c=c, rng=rng,
             centre_pairs=p.centre_pairs, ignore=ignore,
         )

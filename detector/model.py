@@ -4,7 +4,8 @@ Arrays (float64): ``support_vectors`` (S, d), ``dual_coef`` (S,), ``intercept`` 
 ``scale_mean`` (d,), ``scale_std`` (d,); and ``metadata``, a 0-d unicode array holding a JSON
 object with: ``format`` ("wiregrasp-detector"), ``format_version`` (1), ``method`` ("ahsl"),
 ``params`` (filter, beta, m, P, R, C, gamma, scaler, ransac_threshold_px, ransac_iterations,
-min_positives, min_inliers, max_abs_theta_deg) and ``training`` (a summary of the training run).
+min_positives, min_inliers, max_abs_theta_deg; ``min_share`` and ``centre_pairs`` when saved by a
+version that has them, else 0 and false) and ``training`` (a summary of the training run).
 
 Read with ``np.load(path, allow_pickle=False)``; any missing key, wrong shape, foreign or
 corrupt file raises :class:`DetectorError` naming the file. Written atomically (a temporary

@@ -10,10 +10,17 @@
 - ``truth`` (optional): a mapping with ``has_wire, theta_deg, lambda_px`` (docs/CONVENTIONS.md
   §3) for
   the whole frame. Frames with truth are used after fitting to choose the line step's free
-  knobs on their full-grid detections: the no-wire thresholds (``min_positives``,
-  ``min_inliers``, :func:`choose_thresholds`) and, unless given, RANSAC's inlier distance
-  (``ransac_threshold_px``, from ``RANSAC_BAND_STRIDES``); with no truth at all the defaults of
-  :class:`Params` stay and the inlier distance is one stride.
+  knobs on their full-grid detections: the no-wire rule's share (``min_share``, from
+  ``SHARE_CANDIDATES``, :func:`choose_share`; its counts are ``MIN_LINE_PATCHES``) and, unless
+  given, RANSAC's inlier distance (``ransac_threshold_px``, from ``RANSAC_BAND_STRIDES``); with
+  no truth at all the defaults of :class:`Params` stay and the inlier distance is one stride.
+
+The no-wire rule: the paper has none (its test images all show the wire).  A frame is "no
+wire" when its line holds fewer than ``MIN_LINE_PATCHES`` patches or less than the share
+``min_share`` of the positive patches.  Counts of positives and inliers chosen to keep one
+classifier's false positives off frames without a wire (22 and 29 for the bundled model
+before) turn away the short or narrow wires that a better classifier finds, all of whose
+patches lie on the line; a share holds none of them back.
 
 RANSAC's inlier distance, read from the paper: §2.4.2 gives the iteration count (eq. 17) but
 no distance; its inliers are the candidate patches "which lie in the area of ground wire" and
@@ -34,7 +41,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from ._validate import DetectorError, as_gray_uint8, check_int
-from .core import Detector, Params
+from .core import MIN_LINE_PATCHES, Detector, Params
 from .features import patch_features
 from .filter import _homomorphic
 from .lbp import _lbp_codes
@@ -45,10 +52,12 @@ from .svm import fit_svm
 
 __all__ = [
     "train", "sample_boxes", "choose_thresholds", "iter_samples", "initial_subset",
-    "THRESHOLD_CANDIDATES", "RANSAC_BAND_STRIDES",
+    "THRESHOLD_CANDIDATES", "RANSAC_BAND_STRIDES", "SHARE_CANDIDATES", "choose_share",
 ]
 
 THRESHOLD_CANDIDATES = tuple(range(2, 61))
+#: ``min_share`` values tried by ``train``
+SHARE_CANDIDATES = tuple(round(0.05 * k, 2) for k in range(20))
 #: RANSAC inlier distances tried when ``train`` is not given one, in strides of the grid
 RANSAC_BAND_STRIDES = (1.0, 1.5, 2.0, 2.5, 3.0)
 
@@ -118,6 +127,27 @@ def choose_thresholds(records, candidates=THRESHOLD_CANDIDATES) -> tuple[int, in
     best = np.argwhere(acc == acc.max())
     ia, ib = best[len(best) // 2]
     return int(cand[ia]), int(cand[ib]), float(acc.max())
+
+
+def choose_share(records, candidates=SHARE_CANDIDATES,
+                 min_patches: int = MIN_LINE_PATCHES) -> tuple[float, float]:
+    """Pick ``min_share`` that maximises frame accuracy on ``records`` (as for
+    :func:`choose_thresholds`) when a frame needs ``min_patches`` positives and inliers and a
+    line holding that share of its positives.  Ties go to the median of the best shares.
+    Returns (share, accuracy)."""
+    recs = list(records)
+    if not recs:
+        return 0.0, float("nan")
+    npos = np.array([r["n_positives"] for r in recs], dtype=np.float64)
+    nin = np.array([r["n_inliers"] for r in recs], dtype=np.float64)
+    ok = np.array([bool(r["fit_ok"]) for r in recs])
+    has = np.array([bool(r["has_wire"]) for r in recs])
+    q = np.asarray(candidates, dtype=np.float64)[:, None]
+    found = (npos >= min_patches) & (nin >= min_patches) & (nin >= q * npos)
+    acc = np.where(has, found & ok, ~found).mean(axis=1)
+    best = np.flatnonzero(acc == acc.max())
+    i = best[len(best) // 2]
+    return float(q[i, 0]), float(acc[i])
 
 
 def train(
@@ -225,13 +255,15 @@ def train(
     if prepared:
         bands = ([float(ransac_threshold_px)] if ransac_threshold_px is not None
                  else [k * stride(m) for k in RANSAC_BAND_STRIDES])
-        t, a, b, acc, by_band = _select_line_step(det, prepared, bands)
-        det = det.with_params(ransac_threshold_px=t, min_positives=a, min_inliers=b)
+        t, share, acc, by_band = _select_line_step(det, prepared, bands)
+        det = det.with_params(ransac_threshold_px=t, min_positives=MIN_LINE_PATCHES,
+                              min_inliers=MIN_LINE_PATCHES, min_share=share)
         det.training.update(
             threshold_frames=len(prepared),
             threshold_train_accuracy=acc,
-            min_positives=a,
-            min_inliers=b,
+            min_positives=MIN_LINE_PATCHES,
+            min_inliers=MIN_LINE_PATCHES,
+            min_share=share,
             ransac_threshold_px=t,
             ransac_threshold_train_accuracy=by_band,
         )
@@ -275,11 +307,11 @@ def initial_subset(labels: np.ndarray, per_image: int, rng: np.random.Generator)
     return out
 
 
-def _select_line_step(det: Detector, prepared, bands) -> tuple[float, int, int, float, dict]:
-    """(inlier distance, min_positives, min_inliers, accuracy, {distance: accuracy}): for
-    each RANSAC inlier distance in ``bands`` the no-wire thresholds that maximise the frame
-    accuracy on ``prepared`` (the SVM's decisions computed once a frame); the most accurate
-    distance wins (ties: the smaller)."""
+def _select_line_step(det: Detector, prepared, bands) -> tuple[float, float, float, dict]:
+    """(inlier distance, min_share, accuracy, {distance: accuracy}): for each RANSAC inlier
+    distance in ``bands`` the share (:func:`choose_share`) that maximises the frame accuracy
+    on ``prepared`` (the SVM's decisions computed once a frame); the most accurate distance
+    wins (ties: the smaller)."""
     records = {t: [] for t in bands}
     for gray, truth in prepared:
         boxes, dec, shape, c = det.patch_decisions(gray)
@@ -296,7 +328,7 @@ def _select_line_step(det: Detector, prepared, bands) -> tuple[float, int, int, 
                     "has_wire": bool(int(truth["has_wire"])),
                 }
             )  # fmt: skip
-    chosen = {t: choose_thresholds(records[t]) for t in bands}
-    best = max(bands, key=lambda t: (chosen[t][2], -t))
-    a, b, acc = chosen[best]
-    return float(best), a, b, acc, {f"{t:g}": round(chosen[t][2], 4) for t in bands}
+    chosen = {t: choose_share(records[t]) for t in bands}
+    best = max(bands, key=lambda t: (chosen[t][1], -t))
+    share, acc = chosen[best]
+    return float(best), share, acc, {f"{t:g}": round(chosen[t][1], 4) for t in bands}

@@ -74,8 +74,9 @@ def make_loop_detector(method: str, model: str | None = None):
     wire's edges and its frame decision was chosen on held-out frames). The paper's patch
     methods (ahsl, hog-svm) fit their line the loop's way: centred between the two
     edge bands a near wire gives (``centre_pairs``), and at least ``LOOP_MIN_PATCHES`` patches
-    (the still-frame thresholds, chosen to keep false alarms off frames without a wire, would
+    (a model's still-frame counts, chosen to keep false alarms off frames without a wire, would
     drop most of a near wire's frames; in the loop the tracker's gate rejects a stray line).
+    A model's ``min_share`` (ahsl) stays as trained.
     """
     if _check(method) in ("ahsl", "hog-svm"):
         det = make_detector(method, model)

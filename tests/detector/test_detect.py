@@ -193,3 +193,25 @@ def test_ransac_inlier_band_is_chosen_on_the_training_frames_and_centres_a_wide_
         assert abs(wide.lambda_px - label["lambda_px"]) <= 2.0
         tilted += abs(narrow.theta_deg - label["theta_deg"]) > 3.0
     assert tilted >= 3
+
+
+def test_share_rule_keeps_a_short_wire_that_counts_for_a_noisy_classifier_turn_away():
+    """A line that holds too small a share of the positives is "no wire"; a short wire all of
+    whose patches lie on its line is found, where counts chosen for a classifier with many false
+    positives (the previous bundled AHSL's 22 positives and 29 inliers) turn it away."""
+    from detector.core import detection_from_centres
+
+    rng = np.random.default_rng(3)
+    shape = (240, 320)
+    kw = dict(n_patches=910, threshold_px=9.0, iterations=None, rng=0)
+    share = dict(min_positives=12, min_inliers=12, min_share=0.4)
+    short = np.c_[np.linspace(100, 140, 16), np.linspace(60, 180, 16)]
+    found = detection_from_centres(short, shape, **share, **kw)
+    assert found.found and found.n_inliers == 16
+    assert not detection_from_centres(short, shape, min_positives=22, min_inliers=29, **kw).found
+    # the same line among three times as many scattered positives holds a third of them: no wire
+    clutter = np.vstack([short, rng.uniform([0, 0], [320, 240], size=(48, 2))])
+    d = detection_from_centres(clutter, shape, **share, **kw)
+    assert d.n_inliers >= 12 and d.n_inliers < 0.4 * d.n_positives and not d.found
+    with pytest.raises(detector.DetectorError, match="min_share"):
+        detector.Params(min_share=1.5)
