@@ -311,7 +311,7 @@ def _select_line_step(det: Detector, prepared, bands) -> tuple[float, float, flo
     """(inlier distance, min_share, accuracy, {distance: accuracy}): for each RANSAC inlier
     distance in ``bands`` the share (:func:`choose_share`) that maximises the frame accuracy
     on ``prepared`` (the SVM's decisions computed once a frame); the most accurate distance
-    wins (ties: the smaller)."""
+    wins (ties: the middle one of the tied distances, as :func:`choose_thresholds` does)."""
     records = {t: [] for t in bands}
     for gray, truth in prepared:
         boxes, dec, shape, c = det.patch_decisions(gray)
@@ -329,6 +329,8 @@ def _select_line_step(det: Detector, prepared, bands) -> tuple[float, float, flo
                 }
             )  # fmt: skip
     chosen = {t: choose_share(records[t]) for t in bands}
-    best = max(bands, key=lambda t: (chosen[t][1], -t))
+    top = max(chosen[t][1] for t in bands)
+    tied = [t for t in bands if chosen[t][1] == top]
+    best = tied[len(tied) // 2]
     share, acc = chosen[best]
     return float(best), share, acc, {f"{t:g}": round(chosen[t][1], 4) for t in bands}

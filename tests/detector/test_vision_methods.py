@@ -30,12 +30,9 @@ def test_names_are_the_method_names(vision_detector, request):
 
 
 @pytest.mark.parametrize("th,lam,bright,seed", WIRE_FRAMES)
-def test_finds_a_clean_wire(vision_detector, request, th, lam, bright, seed):
-    if _method(request) == "ahsl" and seed == 1012:
-        # the paper's line step: RANSAC with a 9 px band through the centres of a wide
-        # wire's patches takes one edge band, and θ comes out 3.6° off (what ahsl-plus's band
-        # step fixes; evaluate --oracle-patches measures the loss on data sets)
-        request.applymarker(pytest.mark.xfail(strict=True, reason="RANSAC takes one edge"))
+def test_finds_a_clean_wire(vision_detector, th, lam, bright, seed):
+    # (seed 1012, a 22 px wire, is the one that a one-stride RANSAC band got 3.6° off: it took
+    # one edge band of the wire's patches; the band AHSL's training now chooses holds them all)
     img, _, label = draw_frame(th, lam, rng=seed, bright=bright)
     d = vision_detector.detect(img, ignore=NO_ROBOT)
     assert d.found
