@@ -76,12 +76,18 @@ def make_loop_detector(method: str, model: str | None = None):
     edge bands a near wire gives (``centre_pairs``), and at least ``LOOP_MIN_PATCHES`` patches
     (a model's still-frame counts, chosen to keep false alarms off frames without a wire, would
     drop most of a near wire's frames; in the loop the tracker's gate rejects a stray line).
-    A model's ``min_share`` (ahsl) stays as trained.
+    AHSL's inlier band is one stride of its grid there, and the counts alone are its no-wire
+    rule (no share): the pairing was built for that band, and the wider band its training
+    chooses for the still frames' wires (12 to 37 px wide) does not suit a near wire 60 px and
+    wider (with it, 1 of 10 episodes that AHSL failed grasped, against 7 with one stride).
     """
     if _check(method) in ("ahsl", "hog-svm"):
-        det = make_detector(method, model)
-        return det.with_params(centre_pairs=True, min_positives=LOOP_MIN_PATCHES,
-                               min_inliers=LOOP_MIN_PATCHES)
+        det = make_detector(method, model).with_params(
+            centre_pairs=True, min_positives=LOOP_MIN_PATCHES, min_inliers=LOOP_MIN_PATCHES)
+        if method == "ahsl":
+            det = det.with_params(ransac_threshold_px=float(detector.stride(det.params.m)),
+                                  min_share=0.0)
+        return det
     if method != "rangefinder":
         return make_detector(method, model)
     return loop_rangefinder()

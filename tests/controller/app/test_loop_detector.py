@@ -22,6 +22,12 @@ from detector.rangefinder import RangefinderDetector
 
 LOOP_RULE = {"centre_pairs": True, "min_positives": LOOP_MIN_PATCHES,
              "min_inliers": LOOP_MIN_PATCHES}
+# AHSL's besides: a one-stride inlier band (its grid's), no share rule
+AHSL_LOOP_RULE = {**LOOP_RULE, "ransac_threshold_px": 9.0, "min_share": 0.0}
+
+
+def _rule(method):
+    return AHSL_LOOP_RULE if method == "ahsl" else LOOP_RULE
 
 
 def _bundled(method):
@@ -36,7 +42,7 @@ def test_patch_methods_get_the_loop_rule_on_the_bundled_model(method):
     still = _bundled(method)
     assert det.name == method and LOOP_MIN_PATCHES == 12
     # the loop's rule, every other parameter the model's
-    assert det.params == dataclasses.replace(still.params, **LOOP_RULE)
+    assert det.params == dataclasses.replace(still.params, **_rule(method))
     assert not still.params.centre_pairs
     for key, value in still.decision.to_arrays().items():  # the same SVM
         np.testing.assert_array_equal(det.decision.to_arrays()[key], value)
@@ -44,10 +50,10 @@ def test_patch_methods_get_the_loop_rule_on_the_bundled_model(method):
 
 @pytest.mark.parametrize("method", ["ahsl", "hog-svm"])
 def test_a_model_passed_is_the_one_used(method, tmp_path):
-    path = _bundled(method).with_params(ransac_threshold_px=7.0).save(tmp_path / "m.npz")
+    path = _bundled(method).with_params(gamma=0.5).save(tmp_path / "m.npz")
     det = make_loop_detector(method, str(path))
-    assert det.params.ransac_threshold_px == 7.0
-    assert {k: getattr(det.params, k) for k in LOOP_RULE} == LOOP_RULE
+    assert det.params.gamma == 0.5
+    assert {k: getattr(det.params, k) for k in _rule(method)} == _rule(method)
 
 
 @pytest.mark.parametrize("method", ["hough", "lbp-fcm"])
