@@ -15,7 +15,8 @@
   given, RANSAC's inlier distance (``ransac_threshold_px``, from ``RANSAC_BAND_STRIDES``); with
   no truth at all the defaults of :class:`Params` stay and the inlier distance is one stride.
 
-The no-wire rule: the paper has none (its test images all show the wire).  A frame is "no
+The no-wire rule: the paper has none (eq. 18 scores the line fitted on every test sample, and
+its samples show the wire).  A frame is "no
 wire" when its line holds fewer than ``MIN_LINE_PATCHES`` patches or less than the share
 ``min_share`` of the positive patches.  Counts of positives and inliers chosen to keep one
 classifier's false positives off frames without a wire (22 and 29 for the bundled model
@@ -25,11 +26,12 @@ patches lie on the line; a share holds none of them back.
 RANSAC's inlier distance, read from the paper: §2.4.2 gives the iteration count (eq. 17) but
 no distance; its inliers are the candidate patches "which lie in the area of ground wire" and
 its outliers those "outside the area of the ground wire".  The wire's area is as wide as the
-wire in view (12 to 37 px in sets A and B, wider near the grasp), so the distance is chosen
-like the paper's other empirical settings: on the training frames, the one of one to three
-strides that gives the most accurate frames (the winner is refined by total least squares
-through its inliers, so a band as wide as the wire puts the line on its centre, where a band
-of one stride takes one edge of a wide wire).
+wire in view: about 17 px in the paper's images (§3.2 sizes the 12 px patch as the square
+inside the wire's circle), 12 to 37 px in sets A and B, wider near the grasp.  So the
+distance is chosen like the paper's other empirical settings: on the training frames, the one
+of one to three strides that gives the most accurate frames (the winner is refined by total
+least squares through its inliers, so a band as wide as the wire puts the line on its centre,
+where a band of one stride takes one edge of a wide wire).
 
 Each image is filtered once and its LBP computed once; features are read at its boxes.
 """

@@ -27,12 +27,12 @@ Parameters (the paper gives none for this baseline; these are our choices):
   features of this dimension) unless given or grid-searched.
 - Line step: :func:`detector.fit_line` with eq. 17 iterations as AHSL; the no-wire thresholds
   ``min_positives`` / ``min_inliers`` are chosen on the training frames that carry truth with
-  :func:`detector.choose_thresholds` (defaults 4 / 4; AHSL's models chose them so too before
-  its share rule). The RANSAC inlier band is s = round(0.75 m) = 9 px or 2 s = 18 px, whichever gives the better accuracy
-  on those frames (ties: 9 px): HOG responds to the wire's borders, so patches straddling
-  them are often called wire, the positive centres then fill a band about (wire width + m)
-  wide, and a 9 px band can lock onto one side of it (on drawn frames λ was off by up to
-  6 px with 9 px and within 1 px with 18 px). Without truth frames the band stays 9 px.
+  :func:`detector.choose_thresholds` (defaults 4 / 4; AHSL's models chose them so too before its
+  share rule). The RANSAC inlier band is s = round(0.75 m) = 9 px or 2 s = 18 px, whichever gives
+  the better accuracy on those frames (ties: 9 px): HOG responds to the wire's borders, so patches
+  straddling them are often called wire, the positive centres then fill a band about (wire width +
+  m) wide, and a 9 px band can lock onto one side of it (on drawn frames λ was off by up to 6 px
+  with 9 px and within 1 px with 18 px). Without truth frames the band stays 9 px.
 
 The model file is AHSL's format (:mod:`detector.model`): the same five float64 arrays and a
 JSON ``metadata`` string, here with ``method = 'hog-svm'`` and :class:`HogSvmParams` as
