@@ -328,13 +328,23 @@ def _report(r: dict, quick: bool) -> str:
         sig = (a[2] - a[1]) > 2 * hw(a[2]) and (a[1] - a[0]) > 2 * hw(a[1])
         caveat = ("" if sig or not ordered else "; the gaps are within the binomial "
                   "uncertainty, so the order is not established at this size")
+        if ordered:
+            why = ""
+        elif min(a[1], a[2]) > a[0]:
+            gain = min(a[1], a[2]) - a[0]
+            why = (f"Both settings of the filter score above none (by {_pct(gain)} points or "
+                   "more" + (", within the binomial uncertainty" if gain <= 2 * hw(a[0]) else "")
+                   + "); the adaptive c does not beat the fixed 0.9"
+                   + (", and that gap is within it." if abs(a[2] - a[1]) <= 2 * hw(a[2])
+                      else "."))
+        else:
+            why = ("A likely cause (not proven here): LBP codes are invariant to monotonic "
+                   "intensity changes, so compensating smooth illumination changes them "
+                   "little, and the filter's per-image stretch moves R, U and E as much as it "
+                   "helps them.")
         out.append(f"- Adaptive filter better than fixed better than none, set {s}: "
                    f"{verdict(ordered)} (none {_pct(a[0])}%, fixed {_pct(a[1])}%, adaptive "
-                   f"{_pct(a[2])}%){caveat}. "
-                   + ("" if ordered else "A likely cause (not proven here): LBP codes are "
-                      "invariant to monotonic intensity changes, so compensating smooth "
-                      "illumination changes them little, and the filter's per-image stretch "
-                      "moves R, U and E as much as it helps them."))
+                   f"{_pct(a[2])}%){caveat}. " + why)
     if "adaptive-abs" in t2:
         cmp = []
         for s in ("A", "B"):

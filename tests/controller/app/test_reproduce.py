@@ -112,8 +112,12 @@ def test_each_finding_follows_from_the_results(quick):
     assert "**Quick run**" in report
     for s in ("A", "B"):
         none, fixed, adaptive = (r["table2"][f][s]["accuracy"] for f in FILTERS[:3])
-        assert _finding(report, f"Adaptive filter better than fixed better than none, set {s}") \
-            == (adaptive > fixed > none)
+        finding = f"Adaptive filter better than fixed better than none, set {s}"
+        assert _finding(report, finding) == (adaptive > fixed > none)
+        (line,) = [ln for ln in report.splitlines() if ln.startswith(f"- {finding}")]
+        if not adaptive > fixed > none:  # the explanation fits the figures
+            assert ("Both settings of the filter score above none" in line) \
+                == (min(fixed, adaptive) > none), line
         ahsl = r["table3"]["ahsl"][s]["accuracy"]
         assert _finding(report, f"AHSL ahead of every baseline, set {s}") == \
             all(ahsl > r["table3"][m][s]["accuracy"] for m in PAPERS[:-1])
