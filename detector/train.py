@@ -16,12 +16,12 @@
   no truth at all the defaults of :class:`Params` stay and the inlier distance is one stride.
 
 The no-wire rule: the paper has none (eq. 18 scores the line fitted on every test sample, and
-its samples show the wire).  A frame is "no
-wire" when its line holds fewer than ``MIN_LINE_PATCHES`` patches or less than the share
-``min_share`` of the positive patches.  Counts of positives and inliers chosen to keep one
-classifier's false positives off frames without a wire (22 and 29 for the bundled model
-before) turn away the short or narrow wires that a better classifier finds, all of whose
-patches lie on the line; a share holds none of them back.
+its samples show the wire).  A frame is "no wire" when its line holds fewer than
+``MIN_LINE_PATCHES`` patches or less than the share ``min_share`` of the positive patches.
+Counts of positives and inliers chosen to keep one classifier's false positives off frames
+without a wire (22 and 29 for the bundled model before) turn away the short or narrow wires
+that a better classifier finds, all of whose patches lie on the line; a share holds none of
+them back.
 
 RANSAC's inlier distance, read from the paper: §2.4.2 gives the iteration count (eq. 17) but
 no distance; its inliers are the candidate patches "which lie in the area of ground wire" and
