@@ -106,6 +106,29 @@ def sample_boxes(
     return boxes, labels
 
 
+def _frame_accuracy(records, found_of) -> np.ndarray | None:
+    """Frame accuracy (mean over the records, the last axis) of the no-wire rule
+    ``found_of(n_positives, n_inliers)`` (arrays over the records, broadcast against the
+    rule's candidates) on ``records`` as :func:`choose_thresholds` takes them; None when there
+    are none."""
+    recs = list(records)
+    if not recs:
+        return None
+    npos = np.array([r["n_positives"] for r in recs], dtype=np.float64)
+    nin = np.array([r["n_inliers"] for r in recs], dtype=np.float64)
+    ok = np.array([bool(r["fit_ok"]) for r in recs])
+    has = np.array([bool(r["has_wire"]) for r in recs])
+    found = found_of(npos, nin)
+    return np.where(has, found & ok, ~found).mean(axis=-1)
+
+
+def _middle_best(acc: np.ndarray) -> tuple:
+    """The index of the middle one (in candidate order) of the most accurate candidates: ties
+    go away from the edges of the plateau."""
+    best = np.argwhere(acc == acc.max())
+    return tuple(best[len(best) // 2])
+
+
 def choose_thresholds(records, candidates=THRESHOLD_CANDIDATES) -> tuple[int, int, float]:
     """Pick (min_positives, min_inliers) that maximise frame accuracy on ``records``.
 
@@ -113,21 +136,12 @@ def choose_thresholds(records, candidates=THRESHOLD_CANDIDATES) -> tuple[int, in
     is within tolerance of the truth) and ``has_wire``. Ties go to the median of the best
     pairs (in candidate order), away from the edges of the plateau. Returns (a, b, accuracy).
     """
-    recs = list(records)
-    if not recs:
-        return 4, 4, float("nan")
-    npos = np.array([r["n_positives"] for r in recs])
-    nin = np.array([r["n_inliers"] for r in recs])
-    ok = np.array([bool(r["fit_ok"]) for r in recs])
-    has = np.array([bool(r["has_wire"]) for r in recs])
     cand = np.asarray(candidates)
-    a = cand[:, None, None]
-    b = cand[None, :, None]
-    found = (npos[None, None, :] >= a) & (nin[None, None, :] >= b)
-    correct = np.where(has[None, None, :], found & ok[None, None, :], ~found)
-    acc = correct.mean(axis=2)
-    best = np.argwhere(acc == acc.max())
-    ia, ib = best[len(best) // 2]
+    acc = _frame_accuracy(records, lambda npos, nin: (npos >= cand[:, None, None])
+                          & (nin >= cand[None, :, None]))
+    if acc is None:
+        return 4, 4, float("nan")
+    ia, ib = _middle_best(acc)
     return int(cand[ia]), int(cand[ib]), float(acc.max())
 
 
@@ -137,18 +151,12 @@ def choose_share(records, candidates=SHARE_CANDIDATES,
     :func:`choose_thresholds`) when a frame needs ``min_patches`` positives and inliers and a
     line holding that share of its positives.  Ties go to the median of the best shares.
     Returns (share, accuracy)."""
-    recs = list(records)
-    if not recs:
-        return 0.0, float("nan")
-    npos = np.array([r["n_positives"] for r in recs], dtype=np.float64)
-    nin = np.array([r["n_inliers"] for r in recs], dtype=np.float64)
-    ok = np.array([bool(r["fit_ok"]) for r in recs])
-    has = np.array([bool(r["has_wire"]) for r in recs])
     q = np.asarray(candidates, dtype=np.float64)[:, None]
-    found = (npos >= min_patches) & (nin >= min_patches) & (nin >= q * npos)
-    acc = np.where(has, found & ok, ~found).mean(axis=1)
-    best = np.flatnonzero(acc == acc.max())
-    i = best[len(best) // 2]
+    acc = _frame_accuracy(records, lambda npos, nin: (npos >= min_patches)
+                          & (nin >= min_patches) & (nin >= q * npos))
+    if acc is None:
+        return 0.0, float("nan")
+    (i,) = _middle_best(acc)
     return float(q[i, 0]), float(acc[i])
 
 
@@ -315,12 +323,13 @@ def _select_line_step(det: Detector, prepared, bands) -> tuple[float, float, flo
     on ``prepared`` (the SVM's decisions computed once a frame); the most accurate distance
     wins (ties: the middle one of the tied distances, as :func:`choose_thresholds` does)."""
     records = {t: [] for t in bands}
+    loose = {t: det.with_params(ransac_threshold_px=t, min_positives=2, min_inliers=2)
+             for t in bands}
     for gray, truth in prepared:
         boxes, dec, shape, c = det.patch_decisions(gray)
         ignore = resolve_ignore(None, shape)
         for t in bands:
-            loose = det.with_params(ransac_threshold_px=t, min_positives=2, min_inliers=2)
-            d = loose.detection_from_decisions(boxes, dec, shape, c, ignore=ignore)
+            d = loose[t].detection_from_decisions(boxes, dec, shape, c, ignore=ignore)
             records[t].append(
                 {
                     "n_positives": d.n_positives,
@@ -331,8 +340,7 @@ def _select_line_step(det: Detector, prepared, bands) -> tuple[float, float, flo
                 }
             )  # fmt: skip
     chosen = {t: choose_share(records[t]) for t in bands}
-    top = max(chosen[t][1] for t in bands)
-    tied = [t for t in bands if chosen[t][1] == top]
-    best = tied[len(tied) // 2]
+    (i,) = _middle_best(np.array([chosen[t][1] for t in bands]))
+    best = bands[i]
     share, acc = chosen[best]
     return float(best), share, acc, {f"{t:g}": round(chosen[t][1], 4) for t in bands}
