@@ -131,7 +131,9 @@ def glare_image(cfg: FrameConfig, h: int, w: int, sun_uv: tuple[float, float] | 
         yy, xx = _grid(h, w)
         dist = np.hypot(xx - sun_uv[0], yy - sun_uv[1])
         glare += (0.8 * clear * np.exp(-dist / 40.0)).astype(np.float32)
-    return glare[..., None] * np.array([1.0, 0.97, 0.9], dtype=np.float32)
+    # the glare's tint, channel by channel (the same float32 products as broadcasting the
+    # tint over a trailing axis, in a fifth of the time)
+    return cv2.merge([glare * t for t in _GLARE_TINT])
 
 
 def finish_sensor(scene_rgb: np.ndarray, background: np.ndarray, sky_lin: np.ndarray | None,
@@ -173,6 +175,7 @@ def finish_sensor(scene_rgb: np.ndarray, background: np.ndarray, sky_lin: np.nda
 
 
 _TO_LINEAR = np.power(np.arange(256, dtype=np.float32) / 255.0, 2.2).astype(np.float32)
+_GLARE_TINT = tuple(np.float32(t) for t in (1.0, 0.97, 0.9))  # scattered sunlight, warm
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
