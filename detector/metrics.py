@@ -10,7 +10,8 @@ import numpy as np
 from .line import line_from_theta_lambda
 
 __all__ = ["THETA_TOL_DEG", "LAMBDA_TOL_PX", "OUTCOMES", "theta_error_deg", "is_correct",
-           "outcome", "frame_groups", "wire_halves_ratio", "patch_counts", "evaluate"]
+           "outcome", "frame_groups", "wire_halves_ratio", "visible_middle_offset_px",
+           "patch_counts", "evaluate"]
 
 THETA_TOL_DEG = 3.0
 LAMBDA_TOL_PX = 5.0
@@ -56,8 +57,37 @@ def _bins(edges: tuple[float, ...], unit: str) -> list[str]:
 
 HALVES_MIN_RATIO = 0.5  # below: one half of the wire hidden (see wire_halves_ratio)
 HALVES_GROUPS = ("both halves in view", "one half hidden", "no wire")
+MIDDLE_GROUPS = ("visible middle on the axis", "visible middle off the axis", "no wire")
 _ORDER = {"width": _bins(WIDTH_BINS_PX, "px"), "depth": _bins(DEPTH_BINS_M, "m"),
-          "halves": list(HALVES_GROUPS)}
+          "halves": list(HALVES_GROUPS), "middle": list(MIDDLE_GROUPS)}
+
+
+def _offsets_across_axis(mask: np.ndarray, label: Mapping) -> tuple[np.ndarray, np.ndarray]:
+    """(signed offsets (px) of the visible wire pixels (``mask`` nonzero) from the true axis
+    (θ, λ of ``label``), across it; the axis's unit direction (du, dv), dv ≥ 0)."""
+    mask = np.asarray(mask)
+    p, d = line_from_theta_lambda(float(label["theta_deg"]), float(label["lambda_px"]),
+                                  mask.shape[:2])
+    v, u = np.nonzero(mask)
+    off = (u - float(p[0])) * -float(d[1]) + (v - float(p[1])) * float(d[0])
+    return off, np.asarray(d, dtype=float)
+
+
+def visible_middle_offset_px(mask: np.ndarray, label: Mapping) -> float:
+    """Δλ (px) of the line through the middle of the visible wire, parallel to the true axis:
+    the middle of the visible wire pixels' extent across the axis (their 1st to 99th
+    percentile offsets), as the shift it makes at the centre row (offset / cos θ).
+
+    Near 0 for a wire seen whole, or cut short or hidden along part of its length; up to half
+    a width for a sliver whose other half is hidden.  Within ``LAMBDA_TOL_PX``, a line step
+    that centres the visible wire and finds its direction is right: a frame lost there is
+    lost by the line step (its direction, its hypotheses or its frame decision), not by what
+    the image shows.  ``inf`` when no wire pixel is in view."""
+    off, d = _offsets_across_axis(mask, label)
+    if not off.size or d[1] <= 0.0:
+        return float("inf")
+    lo, hi = np.percentile(off, [1.0, 99.0])
+    return float(0.5 * (lo + hi) / d[1])
 
 
 def wire_halves_ratio(mask: np.ndarray, label: Mapping) -> float:
@@ -71,11 +101,7 @@ def wire_halves_ratio(mask: np.ndarray, label: Mapping) -> float:
     of it lying along it (a damper's messenger cable or weight) or by the image border, so
     that what is in view is a sliver whose own centre line is up to half a width off the
     axis: the axis is then not where the visible wire is, whatever the line step."""
-    mask = np.asarray(mask)
-    p, d = line_from_theta_lambda(float(label["theta_deg"]), float(label["lambda_px"]),
-                                  mask.shape[:2])
-    v, u = np.nonzero(mask)
-    off = (u - float(p[0])) * -float(d[1]) + (v - float(p[1])) * float(d[0])
+    off, _ = _offsets_across_axis(mask, label)
     q = float(label["wire_width_px"]) / 4.0
     a, b = int((off > q).sum()), int((off < -q).sum())
     return min(a, b) / max(a, b) if max(a, b) else 1.0
@@ -85,7 +111,9 @@ def frame_groups(label: Mapping, mask: np.ndarray | None = None) -> dict[str, st
     """The groups a frame is counted in for the breakdowns: wire width and depth (wire frames;
     "no wire" otherwise), lighting bucket, obstacle and set (when the label has them) and,
     with the frame's wire ``mask``, whether both halves of the wire's width are in view
-    (:func:`wire_halves_ratio` at least ``HALVES_MIN_RATIO``) or one half is hidden."""
+    (:func:`wire_halves_ratio` at least ``HALVES_MIN_RATIO``) or one half is hidden, and
+    whether the visible wire's middle is on the axis (:func:`visible_middle_offset_px` within
+    ``LAMBDA_TOL_PX``) or off it."""
     has = bool(int(label["has_wire"]))
     out = {"width": _bin(float(label["wire_width_px"]), WIDTH_BINS_PX, "px") if has and
            "wire_width_px" in label else "no wire",
@@ -100,6 +128,11 @@ def frame_groups(label: Mapping, mask: np.ndarray | None = None) -> dict[str, st
         else:
             r = wire_halves_ratio(mask, label)
             out["halves"] = HALVES_GROUPS[0 if r >= HALVES_MIN_RATIO else 1]
+        if not has:
+            out["middle"] = MIDDLE_GROUPS[2]
+        else:
+            centred = abs(visible_middle_offset_px(mask, label)) <= LAMBDA_TOL_PX
+            out["middle"] = MIDDLE_GROUPS[0 if centred else 1]
     return out
 
 
@@ -160,12 +193,11 @@ def evaluate(
     Returns a JSON-able dict: method, n, correct, accuracy, ms_per_frame (time inside
     ``detect_fn`` only); wire / no_wire {n, correct, accuracy}; misses, wrong_line,
     false_alarms; mean_abs_dtheta_deg / mean_abs_dlambda_px over wire frames where a line was
-    found; ``by`` {width, depth, light, obstacle, set and, with masks, halves: {group: {n,
-    correct, accuracy}}} (and
-    by_light_bucket, the light breakdown); with masks and a patch method, ``patches``
-    {true_positive_rate, false_positive_rate, precision, per_frame_false, per_frame_true};
-    and ``frames``, one record per frame (index, outcome, found, θ, λ, errors and, with
-    masks, its ``halves`` group).
+    found; ``by`` {width, depth, light, obstacle, set and, with masks, halves and middle:
+    {group: {n, correct, accuracy}}} (and by_light_bucket, the light breakdown); with masks
+    and a patch method, ``patches`` {true_positive_rate, false_positive_rate, precision,
+    per_frame_false, per_frame_true}; and ``frames``, one record per frame (index, outcome,
+    found, θ, λ, errors and, with masks, its ``halves`` and ``middle`` groups).
     """
     n = correct = 0
     counts = dict.fromkeys(OUTCOMES, 0)
@@ -200,8 +232,9 @@ def evaluate(
             dtheta.append(rec["dtheta_deg"])
             dlambda.append(rec["dlambda_px"])
         in_groups = frame_groups(label, mask)
-        if "halves" in in_groups:
-            rec["halves"] = in_groups["halves"]
+        for key in ("halves", "middle"):
+            if key in in_groups:
+                rec[key] = in_groups[key]
         records.append(rec)
         for key, grp in in_groups.items():
             b = by.setdefault(key, {}).setdefault(grp, [0, 0])

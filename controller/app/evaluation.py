@@ -132,7 +132,8 @@ def format_evaluation(res: dict) -> str:
         lines.append("  frames with a wire / without: " + ", ".join(parts))
     for key, title in (("width", "by wire width"), ("depth", "by depth"),
                        ("light", "by lighting"), ("obstacle", "by obstacle"), ("set", "by set"),
-                       ("halves", "by the wire's halves in view")):
+                       ("halves", "by the wire's halves in view"),
+                       ("middle", "by where the visible wire's middle is")):
         groups = res.get("by", {}).get(key)
         if groups:
             lines.append(f"  {title}: " + ", ".join(

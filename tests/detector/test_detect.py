@@ -9,7 +9,12 @@ from conftest import draw_frame
 
 import detector
 from conventions import line_from_theta_lambda
-from detector.metrics import frame_groups, oracle_patch_labels, wire_halves_ratio
+from detector.metrics import (
+    frame_groups,
+    oracle_patch_labels,
+    visible_middle_offset_px,
+    wire_halves_ratio,
+)
 
 
 def test_missing_bundled_model_says_reinstall(monkeypatch, tmp_path):
@@ -91,6 +96,11 @@ def test_evaluate_breaks_the_accuracy_down_and_counts_patches():
     # with λ = 9 the true axis is 9 px left of the mask's band: all of it is on one side
     assert by["halves"] == {"both halves in view": {"n": 1, "correct": 1, "accuracy": 1.0},
                             "one half hidden": {"n": 1, "correct": 0, "accuracy": 0.0}}
+    assert by["middle"] == {"visible middle on the axis": {"n": 1, "correct": 1, "accuracy": 1.0},
+                            "visible middle off the axis": {"n": 1, "correct": 0,
+                                                            "accuracy": 0.0}}
+    assert [r["middle"] for r in res["frames"]] == ["visible middle on the axis",
+                                                    "visible middle off the axis"]
     # per frame 3 wire patches (2 found), 2 background ones (1 called wire)
     p = res["patches"]
     assert p["frames"] == 2 and p["per_frame_true"] == 3 and p["per_frame_false"] == 1
@@ -128,6 +138,29 @@ def test_wire_halves_ratio_tells_a_hidden_half_from_a_short_wire():
     assert frame_groups({"has_wire": 0, "theta_deg": 0.0, "lambda_px": 1000.0},
                         np.zeros((240, 320), np.uint8))["halves"] == "no wire"
     assert "halves" not in frame_groups(lab)  # no mask, no such breakdown
+
+
+def test_visible_middle_offset_says_whether_centring_the_visible_wire_can_be_right():
+    lab = {"has_wire": 1, "theta_deg": 30.0, "lambda_px": -20.0, "wire_width_px": 20.0}
+    whole = _band_mask(30.0, -20.0, 20.0)
+    short = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: (t > 10) & (t < 60))
+    assert abs(visible_middle_offset_px(whole, lab)) < 0.5
+    assert abs(visible_middle_offset_px(short, lab)) < 0.5
+    # the visible part lies 2 to 10 px off the axis across it: its middle 6 px, which moves
+    # the line's crossing of the centre row by 6 / cos 30°
+    sliver = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: off > 2)
+    assert visible_middle_offset_px(sliver, lab) == pytest.approx(6 / np.cos(np.radians(30)),
+                                                                  abs=0.3)
+    # a thinner hidden strip leaves the middle within the 5 px tolerance of λ
+    nicked = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: off > -4)
+    assert abs(visible_middle_offset_px(nicked, lab)) < 5
+    assert frame_groups(lab, whole)["middle"] == "visible middle on the axis"
+    assert frame_groups(lab, nicked)["middle"] == "visible middle on the axis"
+    assert frame_groups(lab, sliver)["middle"] == "visible middle off the axis"
+    assert visible_middle_offset_px(np.zeros((240, 320), np.uint8), lab) == float("inf")
+    assert frame_groups({"has_wire": 0, "theta_deg": 0.0, "lambda_px": 1000.0},
+                        np.zeros((240, 320), np.uint8))["middle"] == "no wire"
+    assert "middle" not in frame_groups(lab)
 
 
 def test_evaluate_scores_the_trained_detector(trained):

@@ -79,13 +79,17 @@ def test_gallery_draws_the_worst_frames_and_each_frame_has_its_groups(cli, small
             "--json", str(out), "--quiet")
     assert r.returncode == 0, r.stderr
     assert "by the wire's halves in view: " in r.stdout
+    assert "by where the visible wire's middle is: " in r.stdout
     res = json.loads(out.read_text())
     ds = open_dataset(small_sets / "B")
-    halves = res["by"]["halves"]
-    assert sum(g["n"] for g in halves.values()) == 10
+    halves, middle = res["by"]["halves"], res["by"]["middle"]
+    assert sum(g["n"] for g in halves.values()) == sum(g["n"] for g in middle.values()) == 10
     assert set(halves) <= {"both halves in view", "one half hidden", "no wire"}
+    assert set(middle) <= {"visible middle on the axis", "visible middle off the axis",
+                           "no wire"}
     for rec, row in zip(res["frames"], ds.rows, strict=False):
         assert (rec["halves"] == "no wire") == (not int(row["has_wire"]))
+        assert (rec["middle"] == "no wire") == (not int(row["has_wire"]))
     # ten frames in rows of four tiles, the worst first: its tile is that frame, drawn on
     sheet = cv2.cvtColor(cv2.imread(str(png)), cv2.COLOR_BGR2RGB)
     assert sheet.shape == (3 * (240 + 2), 4 * (320 + 2), 3)
