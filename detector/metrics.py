@@ -83,7 +83,10 @@ def visible_middle_offset_px(mask: np.ndarray, label: Mapping) -> float:
     that centres the visible wire and finds its direction is right: a frame lost there is
     lost by the line step (its direction, its hypotheses or its frame decision), not by what
     the image shows.  ``inf`` when no wire pixel is in view."""
-    off, d = _offsets_across_axis(mask, label)
+    return _middle_offset(*_offsets_across_axis(mask, label))
+
+
+def _middle_offset(off: np.ndarray, d: np.ndarray) -> float:
     if not off.size or d[1] <= 0.0:
         return float("inf")
     lo, hi = np.percentile(off, [1.0, 99.0])
@@ -101,8 +104,11 @@ def wire_halves_ratio(mask: np.ndarray, label: Mapping) -> float:
     of it lying along it (a damper's messenger cable or weight) or by the image border, so
     that what is in view is a sliver whose own centre line is up to half a width off the
     axis: the axis is then not where the visible wire is, whatever the line step."""
-    off, _ = _offsets_across_axis(mask, label)
-    q = float(label["wire_width_px"]) / 4.0
+    return _halves_ratio(_offsets_across_axis(mask, label)[0], float(label["wire_width_px"]))
+
+
+def _halves_ratio(off: np.ndarray, width_px: float) -> float:
+    q = width_px / 4.0
     a, b = int((off > q).sum()), int((off < -q).sum())
     return min(a, b) / max(a, b) if max(a, b) else 1.0
 
@@ -123,15 +129,13 @@ def frame_groups(label: Mapping, mask: np.ndarray | None = None) -> dict[str, st
         if label.get(name) not in (None, ""):
             out[key] = str(label[name])
     if mask is not None:
-        if not has or "wire_width_px" not in label:
-            out["halves"] = HALVES_GROUPS[2]
-        else:
-            r = wire_halves_ratio(mask, label)
-            out["halves"] = HALVES_GROUPS[0 if r >= HALVES_MIN_RATIO else 1]
-        if not has:
-            out["middle"] = MIDDLE_GROUPS[2]
-        else:
-            centred = abs(visible_middle_offset_px(mask, label)) <= LAMBDA_TOL_PX
+        out["halves"], out["middle"] = HALVES_GROUPS[2], MIDDLE_GROUPS[2]
+        if has:
+            off, d = _offsets_across_axis(mask, label)  # once, for both breakdowns
+            if "wire_width_px" in label:
+                r = _halves_ratio(off, float(label["wire_width_px"]))
+                out["halves"] = HALVES_GROUPS[0 if r >= HALVES_MIN_RATIO else 1]
+            centred = abs(_middle_offset(off, d)) <= LAMBDA_TOL_PX
             out["middle"] = MIDDLE_GROUPS[0 if centred else 1]
     return out
 
