@@ -82,7 +82,11 @@ class BandParams:
     least ±``edge_max_slope``, wider for short bands), ``edge_balance`` (weaker/stronger edge
     below which the weaker side falls back to the band, by ``edge_band_margin_px``, with
     the found edge's slope when ``edge_one_side_slope``),
-    ``edge_min_contrast`` (grey levels), ``edge_min_chunks``, ``edge_max_shift_px`` (unused
+    ``edge_min_contrast`` (grey levels), ``edge_min_chunks`` (chunks that must agree: with
+    6 px chunks and 2 of them, a piece of wire 12 px long at a corner of the image or beside
+    the gripper is refined from its silhouettes too, and its slope search reaches
+    ±``edge_slope_reach_px`` at the strip's ends, since 4 to 20 patch centres give its
+    direction only to some degrees), ``edge_max_shift_px`` (unused
     by the step search; kept for the model files' parameter sets), ``edge_texture_weight``
     (a high-pass energy channel in the strip; 0: off).  No wire: ``min_inliers``,
     ``min_length_px``, ``min_coverage``, ``max_abs_theta_deg`` ((nearly) horizontal lines).
@@ -106,14 +110,14 @@ class BandParams:
     max_iterations: int = 400
     edge_min_width_px: float = 8.0
     edge_max_width_px: float = 48.0
-    edge_chunk_px: float = 8.0
+    edge_chunk_px: float = 6.0
     edge_max_shift_px: float = 9.0
-    edge_min_chunks: int = 3
+    edge_min_chunks: int = 2
     edge_outside_px: float = 8.0
     edge_inside_px: float = 2.0
     edge_balance: float = 0.3
     edge_max_slope: float = 0.05
-    edge_slope_reach_px: float = 6.0
+    edge_slope_reach_px: float = 10.0
     edge_step_px: int = 4
     edge_texture_weight: float = 0.0
     edge_slope_step: float = 0.01

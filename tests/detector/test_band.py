@@ -1,0 +1,71 @@
+"""The band line step on synthetic frames: a wire's band is centred, and a short piece of wire
+at a corner of the image is refined from its silhouettes."""
+
+import cv2
+import numpy as np
+import pytest
+
+from conventions import line_from_theta_lambda
+from detector.band import BandParams, band_hypotheses
+from detector.line import theta_lambda_from_line
+from detector.metrics import is_correct, oracle_patch_labels
+from detector.plusfeat import grid_centres_uv
+
+H, W = 240, 320
+CENTRES = grid_centres_uv(H, W)
+BOXES = np.rint(CENTRES[:, ::-1] - 5.5).astype(np.int64)  # top-left (row, col) of 12 x 12
+
+
+def _wire_mask(theta_deg, lambda_px, width_px):
+    pt, d = (np.asarray(x, dtype=float) for x in line_from_theta_lambda(theta_deg, lambda_px, W, H))
+    v, u = np.mgrid[0:H, 0:W]
+    return np.abs((u - pt[0]) * -d[1] + (v - pt[1]) * d[0]) <= width_px / 2
+
+
+def _frame(mask, rng):
+    """A dark wire on a sky gradient, with sensor noise and a slight blur."""
+    v = np.arange(H, dtype=np.float32)[:, None, None]
+    sky = np.array([120.0, 160.0, 220.0], np.float32)
+    img = sky + 20.0 * v / H + np.zeros((H, W, 3), np.float32)
+    img[mask] = (60.0, 60.0, 65.0)
+    img += rng.normal(0.0, 3.0, img.shape).astype(np.float32)
+    return np.clip(cv2.GaussianBlur(img, (0, 0), 0.8), 0, 255).astype(np.uint8)
+
+
+def _line(img, positive, params=None):
+    hyps = band_hypotheses(CENTRES[positive], (H, W), gray=img, params=params, rng=0, n_refine=1)
+    return theta_lambda_from_line(hyps[0].point, hyps[0].direction, (H, W), 89.0) if hyps else None
+
+
+def _label(theta_deg, lambda_px):
+    return {"has_wire": 1, "theta_deg": theta_deg, "lambda_px": lambda_px}
+
+
+@pytest.mark.parametrize("theta, lam, width", [(20.0, -30.0, 34.0), (-55.0, 60.0, 26.0),
+                                               (75.0, 10.0, 30.0)])
+def test_a_wide_wire_is_fitted_on_its_centre_not_one_edge(theta, lam, width):
+    # three or four patches across the wire: RANSAC through the centres alone takes one strip
+    rng = np.random.default_rng(0)
+    mask = _wire_mask(theta, lam, width)
+    positive = oracle_patch_labels(mask.astype(np.uint8) * 255, BOXES, 12)
+    th, la = _line(_frame(mask, rng), positive)
+    assert abs(th - theta) <= 0.5 and abs(la - lam) <= 2.0
+
+
+def test_a_short_piece_of_wire_at_a_corner_is_refined_from_its_silhouettes():
+    # 4 to 40 mask-labelled patches: a wire that crosses a corner of the image.  Their centres
+    # give its direction only to some degrees, and at the corner the centre row is far away;
+    # the silhouettes give it.  With the previous release's edge search (8 px chunks, 3 of
+    # them to agree, a 6 px slope reach) 0.69 of these 300 came out right; now 0.74.
+    rng = np.random.default_rng(11)
+    right = n = 0
+    while n < 300:
+        theta, lam, width = rng.uniform(-80, 80), rng.uniform(-400, 400), rng.uniform(12, 30)
+        mask = _wire_mask(theta, lam, width)
+        positive = oracle_patch_labels(mask.astype(np.uint8) * 255, BOXES, 12)
+        if not 4 <= positive.sum() <= 40:
+            continue
+        n += 1
+        tl = _line(_frame(mask, rng), positive, BandParams())
+        right += tl is not None and is_correct(True, tl[0], tl[1], _label(theta, lam))
+    assert right / n >= 0.72, right / n
