@@ -12,8 +12,8 @@ from sim.dataset import open_dataset, write_png
 from sim.generate import generate
 
 # Floors of the bundled models on the fresh sets below (60 frames each of A and B, seed 4242),
-# a little under what they measure there (README; on 500-frame sets ahsl-plus scores 0.916 on
-# A and 0.942 on B, the paper's AHSL 0.600 / 0.612, Hough 0.67 / 0.46): answering "no wire" on
+# a little under what they measure there (README; on 500-frame sets ahsl-plus scores 0.926 on
+# A and 0.944 on B, the paper's AHSL 0.600 / 0.612, Hough 0.67 / 0.46): answering "no wire" on
 # every frame would score about 0.1.
 PLUS_MIN = 0.80  # ahsl-plus: 0.933 on A, 0.933 on B
 PLUS_OVER_HOUGH = 0.15  # Hough: 0.667 on A, 0.467 on B
