@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import detector
+from conventions import line_from_theta_lambda
 
 # Images every detector must refuse, with a word its error message must contain.
 BAD_IMAGES = [
@@ -71,6 +72,16 @@ def draw_frame(
         "light_bucket": "bright" if bright else "dark",
     }
     return rgb, mask, label
+
+
+def band_mask(theta_deg, lambda_px, width_px, keep=lambda off, t: True, shape=(240, 320)):
+    """(H, W) uint8 mask, 255 on the pixels within width/2 of the line (θ, λ) for which
+    keep(offset across, t along)."""
+    p, d = line_from_theta_lambda(theta_deg, lambda_px, shape[1], shape[0])
+    v, u = np.mgrid[:shape[0], :shape[1]]
+    off = (u - p[0]) * -d[1] + (v - p[1]) * d[0]
+    t = (u - p[0]) * d[0] + (v - p[1]) * d[1]
+    return ((np.abs(off) <= width_px / 2) & keep(off, t)).astype(np.uint8) * 255
 
 
 def drawn_samples(specs, rng):

@@ -4,30 +4,24 @@ at a corner of the image is refined from its silhouettes."""
 import cv2
 import numpy as np
 import pytest
+from conftest import band_mask
 
-from conventions import line_from_theta_lambda
 from detector.band import BandParams, band_hypotheses
 from detector.line import theta_lambda_from_line
 from detector.metrics import is_correct, oracle_patch_labels
-from detector.plusfeat import grid_centres_uv
+from detector.patches import box_centres_uv, grid_boxes
 
 H, W = 240, 320
-CENTRES = grid_centres_uv(H, W)
-BOXES = np.rint(CENTRES[:, ::-1] - 5.5).astype(np.int64)  # top-left (row, col) of 12 x 12
-
-
-def _wire_mask(theta_deg, lambda_px, width_px):
-    pt, d = (np.asarray(x, dtype=float) for x in line_from_theta_lambda(theta_deg, lambda_px, W, H))
-    v, u = np.mgrid[0:H, 0:W]
-    return np.abs((u - pt[0]) * -d[1] + (v - pt[1]) * d[0]) <= width_px / 2
+BOXES = grid_boxes(H, W)  # AHSL's grid: 12 x 12 patches, stride 9
+CENTRES = box_centres_uv(BOXES, 12)
 
 
 def _frame(mask, rng):
-    """A dark wire on a sky gradient, with sensor noise and a slight blur."""
+    """A dark wire (``mask``) on a sky gradient, with sensor noise and a slight blur."""
     v = np.arange(H, dtype=np.float32)[:, None, None]
     sky = np.array([120.0, 160.0, 220.0], np.float32)
     img = sky + 20.0 * v / H + np.zeros((H, W, 3), np.float32)
-    img[mask] = (60.0, 60.0, 65.0)
+    img[mask > 0] = (60.0, 60.0, 65.0)
     img += rng.normal(0.0, 3.0, img.shape).astype(np.float32)
     return np.clip(cv2.GaussianBlur(img, (0, 0), 0.8), 0, 255).astype(np.uint8)
 
@@ -46,8 +40,8 @@ def _label(theta_deg, lambda_px):
 def test_a_wide_wire_is_fitted_on_its_centre_not_one_edge(theta, lam, width):
     # three or four patches across the wire: RANSAC through the centres alone takes one strip
     rng = np.random.default_rng(0)
-    mask = _wire_mask(theta, lam, width)
-    positive = oracle_patch_labels(mask.astype(np.uint8) * 255, BOXES, 12)
+    mask = band_mask(theta, lam, width)
+    positive = oracle_patch_labels(mask, BOXES, 12)
     th, la = _line(_frame(mask, rng), positive)
     assert abs(th - theta) <= 0.5 and abs(la - lam) <= 2.0
 
@@ -61,8 +55,8 @@ def test_a_short_piece_of_wire_at_a_corner_is_refined_from_its_silhouettes():
     right = n = 0
     while n < 300:
         theta, lam, width = rng.uniform(-80, 80), rng.uniform(-400, 400), rng.uniform(12, 30)
-        mask = _wire_mask(theta, lam, width)
-        positive = oracle_patch_labels(mask.astype(np.uint8) * 255, BOXES, 12)
+        mask = band_mask(theta, lam, width)
+        positive = oracle_patch_labels(mask, BOXES, 12)
         if not 4 <= positive.sum() <= 40:
             continue
         n += 1

@@ -5,10 +5,9 @@ import math
 
 import numpy as np
 import pytest
-from conftest import draw_frame
+from conftest import band_mask, draw_frame
 
 import detector
-from conventions import line_from_theta_lambda
 from detector.metrics import (
     frame_groups,
     oracle_patch_labels,
@@ -114,24 +113,15 @@ def test_evaluate_breaks_the_accuracy_down_and_counts_patches():
     assert p2["false_positive_rate"] == 0.0 and p2["precision"] == 1.0
 
 
-def _band_mask(theta_deg, lambda_px, width_px, keep=lambda off, t: True, shape=(240, 320)):
-    """The pixels within width/2 of the line (θ, λ) for which keep(offset across, t along)."""
-    p, d = line_from_theta_lambda(theta_deg, lambda_px, shape[1], shape[0])
-    v, u = np.mgrid[:shape[0], :shape[1]]
-    off = (u - p[0]) * -d[1] + (v - p[1]) * d[0]
-    t = (u - p[0]) * d[0] + (v - p[1]) * d[1]
-    return ((np.abs(off) <= width_px / 2) & keep(off, t)).astype(np.uint8) * 255
-
-
 def test_wire_halves_ratio_tells_a_hidden_half_from_a_short_wire():
     lab = {"has_wire": 1, "theta_deg": 30.0, "lambda_px": -20.0, "wire_width_px": 20.0}
-    whole = _band_mask(30.0, -20.0, 20.0)
+    whole = band_mask(30.0, -20.0, 20.0)
     assert wire_halves_ratio(whole, lab) > 0.9
     # cut short along its length, or hidden over part of it: both halves still in view
-    short = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: (t > 10) & (t < 60))
+    short = band_mask(30.0, -20.0, 20.0, keep=lambda off, t: (t > 10) & (t < 60))
     assert wire_halves_ratio(short, lab) > 0.9
     # a cable in front of it hides one half (and a bit more) over its whole visible run
-    sliver = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: off > 2)
+    sliver = band_mask(30.0, -20.0, 20.0, keep=lambda off, t: off > 2)
     assert wire_halves_ratio(sliver, lab) == 0.0
     assert frame_groups(lab, whole)["halves"] == "both halves in view"
     assert frame_groups(lab, sliver)["halves"] == "one half hidden"
@@ -142,17 +132,17 @@ def test_wire_halves_ratio_tells_a_hidden_half_from_a_short_wire():
 
 def test_visible_middle_offset_says_whether_centring_the_visible_wire_can_be_right():
     lab = {"has_wire": 1, "theta_deg": 30.0, "lambda_px": -20.0, "wire_width_px": 20.0}
-    whole = _band_mask(30.0, -20.0, 20.0)
-    short = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: (t > 10) & (t < 60))
+    whole = band_mask(30.0, -20.0, 20.0)
+    short = band_mask(30.0, -20.0, 20.0, keep=lambda off, t: (t > 10) & (t < 60))
     assert abs(visible_middle_offset_px(whole, lab)) < 0.5
     assert abs(visible_middle_offset_px(short, lab)) < 0.5
     # the visible part lies 2 to 10 px off the axis across it: its middle 6 px, which moves
     # the line's crossing of the centre row by 6 / cos 30°
-    sliver = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: off > 2)
+    sliver = band_mask(30.0, -20.0, 20.0, keep=lambda off, t: off > 2)
     assert visible_middle_offset_px(sliver, lab) == pytest.approx(6 / np.cos(np.radians(30)),
                                                                   abs=0.3)
     # a thinner hidden strip leaves the middle within the 5 px tolerance of λ
-    nicked = _band_mask(30.0, -20.0, 20.0, keep=lambda off, t: off > -4)
+    nicked = band_mask(30.0, -20.0, 20.0, keep=lambda off, t: off > -4)
     assert abs(visible_middle_offset_px(nicked, lab)) < 5
     assert frame_groups(lab, whole)["middle"] == "visible middle on the axis"
     assert frame_groups(lab, nicked)["middle"] == "visible middle on the axis"
