@@ -510,6 +510,10 @@ def refine_with_edges(image, point, direction, band_edges, t_range, p: BandParam
     reach = (abs(l1) + abs(h1) + p.edge_max_slope) * 0.5 * n_along
     lo_o = math.floor(lo_m - p.edge_outside_px - reach) - st - 1
     hi_o = math.ceil(hi_m + p.edge_outside_px + reach) + st + 1
+    if hi_o - lo_o < 2 * st - 1:
+        # no offset has ``st`` px on both sides: the edge lines cross over (a band whose mean
+        # width came out below zero), so there is no cross-section to search
+        return {"ok": False, "chunks": 0}
     n = _normal(direction)
     tt = t0 + np.arange(n_along, dtype=np.float64)
     oo = np.arange(lo_o, hi_o + 1, dtype=np.float64)

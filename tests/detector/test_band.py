@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import band_mask
 
-from detector.band import BandParams, band_hypotheses
+from detector.band import BandParams, band_hypotheses, refine_with_edges
 from detector.line import theta_lambda_from_line
 from detector.metrics import is_correct, oracle_patch_labels
 from detector.patches import box_centres_uv, grid_boxes
@@ -63,3 +63,14 @@ def test_a_short_piece_of_wire_at_a_corner_is_refined_from_its_silhouettes():
         tl = _line(_frame(mask, rng), positive, BandParams())
         right += tl is not None and is_correct(True, tl[0], tl[1], _label(theta, lam))
     assert right / n >= 0.72, right / n
+
+
+@pytest.mark.parametrize("half", [8.0, 40.0, 200.0])
+def test_edge_lines_that_cross_over_give_no_refinement_not_an_error(half):
+    # a band whose edge lines lie the wrong way round (its mean width below zero, as a
+    # degenerate band of scattered patch scores can give) has no cross-section to search
+    rng = np.random.default_rng(5)
+    img = _frame(band_mask(0.0, 0.0, 14.0), rng)
+    out = refine_with_edges(img, np.array([159.5, 119.5]), np.array([0.0, 1.0]),
+                            (half, 0.0, -half, 0.0), (-100.0, 100.0), BandParams())
+    assert out["ok"] is False
