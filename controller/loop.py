@@ -36,7 +36,7 @@ from .arm import ArmModel
 from .grasp import CLOSED_ON_NOTHING, NOT_SEATED, Features, GraspController, GraspState
 from .tracking import LineTracker, TrackStatus
 
-__all__ = ["EpisodeResult", "run_episode", "LATENCY_STEPS", "check_latency_steps",
+__all__ = ["EpisodeResult", "run_episode", "LATENCY_STEPS", "OVERLAPS", "check_latency_steps",
            "features_from_oracle",
            "DepthFromRange", "OracleSource", "DetectorSource", "PerturbedOracleSource",
            "REASONS"]
@@ -244,6 +244,64 @@ def _classify(info: dict, ctl: GraspController) -> str:
     return "timeout"
 
 
+#: how a source's work on frame k overlaps the env's step that draws frame k + 1 (with a latency)
+OVERLAPS = ("drawing", "thread")
+
+
+class _Job:
+    """One call of the source, run later; :meth:`result` as a ``Future``'s."""
+
+    def __init__(self, runner: _WhileDrawing, fn, args) -> None:
+        self._runner, self._fn, self._args = runner, fn, args
+        self.done = False
+        self._value = self._error = None
+
+    def run(self) -> None:
+        if self.done:
+            return
+        try:
+            self._value = self._fn(*self._args)
+        except Exception as e:  # raised where the loop asks for the result, as a Future's
+            self._error = e
+        self.done = True
+
+    def result(self):
+        self._runner.run_until(self)
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+
+class _WhileDrawing:
+    """The source's calls, in order, each on this thread during the env's next step while its
+    renderer draws (``env.run_while_drawing``): the overlap a worker thread gives, without a
+    second thread contending with the env's for Python's lock.  ``submit`` as an executor's."""
+
+    def __init__(self, env) -> None:
+        self._env = env
+        self._todo: deque[_Job] = deque()
+
+    def submit(self, fn, *args) -> _Job:
+        job = _Job(self, fn, args)
+        self._todo.append(job)
+        return job
+
+    def run_until(self, job: _Job) -> None:
+        """Run the calls submitted up to ``job`` that have not run (in order: the tracker's)."""
+        while not job.done:
+            self._todo.popleft().run()
+
+    def before_step(self) -> None:
+        """Hand the oldest call not yet run to the env's coming step."""
+        while self._todo and self._todo[0].done:
+            self._todo.popleft()
+        self._env.run_while_drawing(self._todo.popleft().run if self._todo else None)
+
+    def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
+        self._env.run_while_drawing(None)
+        self._todo.clear()
+
+
 def _record_and_step(env, ctl, obs, info, f, raw, qdot, t, steps, on_step):
     """Record the control step (into ``steps`` unless None), call ``on_step`` and apply the
     command; returns (obs, info, terminated, truncated, time, the controller aborted)."""
@@ -267,7 +325,8 @@ def _record_and_step(env, ctl, obs, info, f, raw, qdot, t, steps, on_step):
 def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
                 record: bool = True, *, source=None, set_name: str | None = None,
                 on_step: Callable[[dict, dict, dict], None] | None = None,
-                images: bool = True, latency_steps: int = LATENCY_STEPS) -> EpisodeResult:
+                images: bool = True, latency_steps: int = LATENCY_STEPS,
+                overlap: str = "drawing") -> EpisodeResult:
     """One episode: the oracle's features (``detector`` and ``source`` None), a detector's
     (``detector``: anything with ``detect(image)``), or any feature ``source``.
 
@@ -282,11 +341,16 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     step k + L, as on a robot whose camera, transfer and detection take L control periods
     (the arm's joint readings stay current).  Until the first frame's features are in, the
     arm waits for them (they are used for steps 0 to L).  With L ≥ 1 the source works on a
-    frame (on one worker thread, frames in order: the same episode every time) while the env
-    plays the next step.  Default ``LATENCY_STEPS`` (1); 0: the world waits for the
-    detector.
+    frame while the env plays the next step, frames in order (the same episode every time):
+    ``overlap="drawing"`` (default) on this thread while the env's renderer draws the next
+    frame (``env.run_while_drawing``; an env without it gets the worker thread), ``"thread"``
+    on one worker thread for the whole step (for a source that waits on another process, such
+    as ``controller.vision.DetectorProcess``).  Default ``LATENCY_STEPS`` (1); 0: the world
+    waits for the detector.
     """
     check_latency_steps(latency_steps)
+    if overlap not in OVERLAPS:
+        raise ValueError(f"overlap must be one of {OVERLAPS}, got {overlap!r}")
     arm = arm or ArmModel()
     if source is None:
         source = OracleSource() if detector is None else DetectorSource(detector)
@@ -304,7 +368,9 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     n_wire = n_found = 0
     err_th: list[float] = []
     err_la: list[float] = []
-    worker = ThreadPoolExecutor(1) if latency_steps else None
+    drawing = overlap == "drawing" and hasattr(env, "run_while_drawing")
+    worker = None if not latency_steps else _WhileDrawing(env) if drawing \
+        else ThreadPoolExecutor(1)
     pending: deque = deque()  # (features being computed, the info of their frame)
     used = None
     try:
@@ -319,6 +385,8 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
                     used = (*fut.result(), seen)
                 f, raw, seen = used
             qdot = ctl.act(obs["qpos"].astype(float), f, t)
+            if drawing and worker is not None:
+                worker.before_step()
             if seen["has_wire"]:
                 n_wire += 1
                 n_found += bool(raw["found"] if raw is not None else f.found)

@@ -48,6 +48,9 @@ The observation, ``info``, ``metadata["render_fps"]`` (the control rate), the ac
 - ``range_names``: the names of the readings in ``obs["range"]``, in order (the robot model's
   rangefinder names).
 
+and it may call :meth:`GroundWireGraspEnv.run_while_drawing` to have its vision run during
+the next step, on the thread that steps the env, while the renderer draws.
+
 The robot's own gripper in view is the same in every frame (it is rigid on the camera): its
 pixels are the shipped self mask ``assets/robot/self_mask.png`` (``sim.selfmask``), which every
 vision method disregards.
@@ -56,6 +59,7 @@ vision method disregards.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import gymnasium as gym
 import mujoco
@@ -162,6 +166,7 @@ class GroundWireGraspEnv(gym.Env):
             self._ready_qpos[m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, joint)]] = value
         self._cfg = None
         self._image = None
+        self._while_drawing = None
         self._images = True
         #: seconds of the stages of the last step (physics, colour and id passes, sky,
         #: sensor model, labels), for ``wiregrasp bench``; not part of the observation
@@ -261,7 +266,9 @@ class GroundWireGraspEnv(gym.Env):
         sc = self._maker.scene
         d = sc.data
         t0 = time.perf_counter()
-        image, seg, T = self._maker.render_camera(self._cfg, image=self._images)
+        hook, self._while_drawing = self._while_drawing, None
+        image, seg, T = self._maker.render_camera(self._cfg, image=self._images,
+                                                  while_drawing=hook)
         t1 = time.perf_counter()
         self._image, self._seg = image, seg
         central, fan = sc.rangefinder_readings()
@@ -281,6 +288,7 @@ class GroundWireGraspEnv(gym.Env):
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        self._while_drawing = None
         rng = self.np_random
         drawn = SETS[int(rng.integers(len(SETS)))]  # drawn always: the same draws follow
         set_name = (options or {}).get("set") or self.wire_set or drawn
@@ -367,6 +375,14 @@ class GroundWireGraspEnv(gym.Env):
                 "clamp_rad": float(d.qpos[self._clamp_qadr]), "holding_s": self._held,
                 "success": bool(success), "time_s": self._t}
         return obs, reward, terminated, truncated, info
+
+    def run_while_drawing(self, fn: Callable[[], None] | None) -> None:
+        """Run ``fn()`` once during the next :meth:`step`, on the calling thread, while the
+        renderer draws that step's frame (after physics; None: nothing).  ``fn`` must not
+        touch the env; it is how a controller's vision works on the previous frame without
+        a thread of its own contending with the env's for Python's lock.  ``reset`` drops
+        a pending ``fn``."""
+        self._while_drawing = fn
 
     def action_from_velocity(self, qdot: np.ndarray) -> np.ndarray:
         """The normalised action for joint velocities ``qdot`` (rad/s), clipped to the limits."""

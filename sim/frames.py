@@ -9,6 +9,7 @@ docs/CONVENTIONS.md §1 and §3 from the camera's pose and intrinsics and the wi
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import cv2
@@ -167,33 +168,53 @@ class FrameMaker:
         m.tex_data[self._tex_adr:self._tex_adr + tex.size] = tex.ravel()
         self.renderer.upload_texture(sc.wire_tex_id)
 
-    def render_camera(self, cfg: FrameConfig, image: bool = True
+    def render_camera(self, cfg: FrameConfig, image: bool = True,
+                      while_drawing: Callable[[], None] | None = None
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The camera's image of the current state: ``(image, geom ids, T_world_camera_cv)``;
-        with ``image`` False only the geom ids are rendered and the image is black."""
+        with ``image`` False only the geom ids are rendered and the image is black.
+        ``while_drawing()``, if given, runs on this thread while the renderer draws (after
+        the sky), and must not change the scene."""
         T = self.camera_pose_cv()
         if not image:
-            seg = self.renderer.render_segmentation(self.scene.data)
+            drawing = self.renderer.render_segmentation_async(self.scene.data)
+            if while_drawing is not None:
+                try:
+                    while_drawing()
+                except BaseException:
+                    drawing.result()
+                    raise
+            seg = drawing.result()
             self.last_timings = {**self.renderer.last_timings, "sky_s": 0.0, "sensor_s": 0.0,
                                  "render_wait_s": 0.0}
             return np.zeros((*seg.shape, 3), np.uint8), seg, T
-        rgb, seg, sky = self._render(cfg, T)
+        rgb, seg, sky = self._render(cfg, T, while_drawing)
         t0 = time.perf_counter()
         out = self._camera_image(cfg, rgb, seg, T, sky)[0]
         self.last_timings["sensor_s"] = time.perf_counter() - t0
         return out, seg, T
 
-    def _render(self, cfg: FrameConfig, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
+    def _render(self, cfg: FrameConfig, T: np.ndarray,
+                while_drawing: Callable[[], None] | None = None
+                ) -> tuple[np.ndarray, np.ndarray, tuple]:
         """Colour and geom ids of the current state, and :meth:`_sky_and_glare` of pose
-        ``T``, computed while the renderer draws.  ``last_timings``: the renderer's and the
-        sky's seconds, and ``render_wait_s``, what was left of the drawing after the sky."""
+        ``T``, computed while the renderer draws (then ``while_drawing()``, if given).
+        ``last_timings``: the renderer's and the sky's seconds, and ``render_wait_s``, what
+        was left of the drawing after them."""
         drawing = self.renderer.render_async(self.scene.data)
         t0 = time.perf_counter()
         prepared = self._sky_and_glare(cfg, T)
-        t1 = time.perf_counter()
+        t1 = t2 = time.perf_counter()
+        if while_drawing is not None:
+            try:
+                while_drawing()
+            except BaseException:
+                drawing.result()  # the renderer's thread done with the scene before it moves
+                raise
+            t2 = time.perf_counter()
         rgb, seg = drawing.result()
         self.last_timings = {**self.renderer.last_timings, "sky_s": t1 - t0,
-                             "render_wait_s": time.perf_counter() - t1}
+                             "render_wait_s": time.perf_counter() - t2}
         return rgb, seg, prepared
 
     def _pose_scene(self, cfg: FrameConfig) -> None:

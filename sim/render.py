@@ -461,7 +461,11 @@ class FrameRenderer:
 
     def render_segmentation(self, data: mujoco.MjData) -> np.ndarray:
         """Only the geom id image (H, W) int32 (-1 background), without the RGB pass."""
-        return self._submit(self._render_segmentation, data).result()
+        return self.render_segmentation_async(data).result()
+
+    def render_segmentation_async(self, data: mujoco.MjData) -> Future:
+        """:meth:`render_segmentation` on the GL thread: a future of the geom id image."""
+        return self._submit(self._render_segmentation, data)
 
     def _render_segmentation(self, data: mujoco.MjData) -> np.ndarray:
         t0 = time.perf_counter()

@@ -40,11 +40,12 @@ STAGES = {
     "sensor": "sky composite and sensor model on the render",
     "labels": "the oracle's labels (wire line, visible wire pixels) and the observation",
     "detector": "the feature source on the frame (a detector, or the oracle's truth; with a "
-                "latency, on its worker thread while the env steps; with the vision process, "
-                "that thread waits for the detector's process)",
+                "latency, inside the next env step while the renderer draws; with the vision "
+                "process, on a worker thread that waits for the detector's process)",
     "controller": "the grasp controller and the loop's bookkeeping (with a latency, also any "
                   "wait for the features)",
-    "env_step": "the whole env step (physics to labels)",
+    "env_step": "the whole env step (physics to labels; with a latency, the detector on the "
+                "previous frame too, but for the vision process)",
 }
 _ENV_STAGES = {"physics": "physics_s", "colour": "colour_s", "ids": "ids_s", "sky": "sky_s",
                "sensor": "sensor_s", "labels": "labels_s"}
@@ -104,7 +105,8 @@ def _play_timed(runner: EpisodeRunner, task, images: bool) -> tuple[dict, list[d
     env, source = _StageClock(runner.env), _TimedSource(runner.source(task.spec))
     lat = task.spec.latency_steps
     res = run_episode(env, task.seed, arm=runner.arm, source=source, set_name=task.set,
-                      record=False, images=images, latency_steps=lat)
+                      record=False, images=images, latency_steps=lat,
+                      overlap=task.spec.overlap)
     # call k of the source precedes step k (with no latency; with one, it runs on the loop's
     # worker during step k); the loop's own time is the rest of the gap between steps
     for row, detect in zip(env.rows, source.seconds, strict=False):

@@ -84,6 +84,13 @@ class SourceSpec:
                              f"{self.label if self.features != 'detector' else self.method}")
 
     @property
+    def overlap(self) -> str:
+        """How the source overlaps the env's step (``controller.loop.run_episode``): a
+        detector in a process of its own is waited for on a worker thread through the whole
+        step; every other source runs on the loop's thread while the renderer draws."""
+        return "thread" if self.vision_process else "drawing"
+
+    @property
     def looks(self) -> bool:
         """Whether the source reads the camera image (the oracle and the rangefinders do not:
         their episodes are played without rendering it, see ``GroundWireGraspEnv``)."""
@@ -165,7 +172,8 @@ class EpisodeRunner:
             images = task.spec.looks or on_step is not None
         res = run_episode(self.env, task.seed, arm=self.arm, source=self.source(task.spec),
                           set_name=task.set, record=task.keep_steps, on_step=on_step,
-                          images=images, latency_steps=task.spec.latency_steps)
+                          images=images, latency_steps=task.spec.latency_steps,
+                          overlap=task.spec.overlap)
         return episode_row(task, res), res.steps
 
     def close(self) -> None:

@@ -117,9 +117,11 @@ def plain_env():
     env.close()
 
 
-@pytest.mark.parametrize("latency", [0, 1, 2])
-def test_features_reach_the_controller_latency_steps_after_their_frame(plain_env, latency):
-    res = run_episode(plain_env, 101, images=False, latency_steps=latency)
+@pytest.mark.parametrize("latency, overlap", [(0, "drawing"), (1, "drawing"), (2, "drawing"),
+                                              (1, "thread"), (2, "thread")])
+def test_features_reach_the_controller_latency_steps_after_their_frame(plain_env, latency,
+                                                                      overlap):
+    res = run_episode(plain_env, 101, images=False, latency_steps=latency, overlap=overlap)
     assert res.success, res.reason
     steps = res.steps
     for k, s in enumerate(steps):
@@ -130,13 +132,64 @@ def test_features_reach_the_controller_latency_steps_after_their_frame(plain_env
 
 
 def test_an_episode_with_latency_is_the_same_every_time(plain_env):
-    """The source works on a worker thread while the env steps: its tracker and noise still
-    see the frames in order, so a seed gives one episode."""
-    runs = [run_episode(plain_env, 102, images=False, latency_steps=1,
+    """The source works while the env steps (on the loop's thread while the renderer draws,
+    or on a worker thread through the step): its tracker and noise still see the frames in
+    order, so a seed gives one episode, either way."""
+    runs = [run_episode(plain_env, 102, images=False, latency_steps=1, overlap=overlap,
                         source=PerturbedOracleSource(1.0, 2.0, dropout=0.2))
-            for _ in range(2)]
+            for overlap in ("drawing", "drawing", "thread")]
     # (compared as text: a depth of nan, no beam hit, is not equal to itself)
-    assert json.dumps(runs[0].steps) == json.dumps(runs[1].steps) and runs[0].success
+    assert runs[0].success
+    assert json.dumps(runs[0].steps) == json.dumps(runs[1].steps) == json.dumps(runs[2].steps)
+
+
+def test_the_source_runs_during_the_next_step_while_the_renderer_draws(plain_env):
+    """With the default overlap each frame's source call happens inside the env step that
+    draws the next frame (the first one before any step: the arm waits for it)."""
+    calls = []
+    real_step = type(plain_env).step
+
+    class Source(PerturbedOracleSource):
+        def __call__(self, obs, info):
+            calls.append(in_step[0])
+            return super().__call__(obs, info)
+
+    in_step = [False]
+
+    def step(self, action):
+        in_step[0] = True
+        try:
+            return real_step(self, action)
+        finally:
+            in_step[0] = False
+
+    type(plain_env).step = step
+    try:
+        res = run_episode(plain_env, 101, images=False, latency_steps=1, source=Source())
+    finally:
+        type(plain_env).step = real_step
+    assert res.success
+    assert calls[0] is False and all(calls[1:]) and len(calls) == len(res.steps)
+
+
+def test_a_source_error_reaches_the_loop_and_the_env_plays_on(plain_env):
+    class Failing(PerturbedOracleSource):
+        n = 0
+
+        def __call__(self, obs, info):
+            self.n += 1
+            if self.n == 5:
+                raise RuntimeError("the detector broke")
+            return super().__call__(obs, info)
+
+    with pytest.raises(RuntimeError, match="the detector broke"):
+        run_episode(plain_env, 101, images=False, latency_steps=1, source=Failing())
+    assert run_episode(plain_env, 101, images=False, latency_steps=1).success
+
+
+def test_a_bad_overlap_is_refused(plain_env):
+    with pytest.raises(ValueError, match="overlap"):
+        run_episode(plain_env, 101, images=False, overlap="process")
 
 
 @pytest.mark.parametrize("bad", [-1, 1.5, "1"])

@@ -39,6 +39,46 @@ def test_same_seed_same_episode(env):
     assert not np.array_equal(a[0][0], c[0][0])
 
 
+@pytest.mark.parametrize("images", [True, False])
+def test_work_handed_to_the_next_step_runs_once_while_it_draws(env, images):
+    e = env.unwrapped
+    zero = np.zeros(env.action_space.shape, np.float32)
+    e.reset(seed=31, options={"images": images})
+    ref = [e.step(zero)[0]["image"] for _ in range(2)]
+    calls = []
+
+    def work():  # in the step, before its frame is in: the reset's frame is the env's last
+        calls.append(e._image is reset_image)
+
+    e.reset(seed=31, options={"images": images})
+    reset_image = e._image
+    e.run_while_drawing(work)
+    first = e.step(zero)[0]["image"]
+    second = e.step(zero)[0]["image"]
+    assert calls == [True]  # once, in the next step only
+    # the same frames with the work in the step as without
+    assert np.array_equal(first, ref[0]) and np.array_equal(second, ref[1])
+    e.run_while_drawing(work)
+    e.reset(seed=31, options={"images": images})  # a new episode drops what was pending
+    e.step(zero)
+    assert calls == [True]
+
+
+def test_an_error_in_work_handed_to_a_step_leaves_the_env_usable(env):
+    e = env.unwrapped
+    zero = np.zeros(env.action_space.shape, np.float32)
+
+    def broken():
+        raise RuntimeError("vision failed")
+
+    e.reset(seed=32)
+    e.run_while_drawing(broken)
+    with pytest.raises(RuntimeError, match="vision failed"):
+        e.step(zero)
+    obs, info = e.reset(seed=32)
+    assert obs["image"].shape == (240, 320, 3) and e.step(zero)[0]["image"].any()
+
+
 def test_episode_without_images_is_the_same_episode(env):
     """``images=False`` skips the camera image only: the same states, ranges and labels."""
     def run(images):
