@@ -100,15 +100,18 @@ class _TimedSource:
         return out
 
 
-def _play_timed(runner: EpisodeRunner, task, images: bool) -> tuple[dict, list[dict]]:
-    """One episode as ``EpisodeRunner.run`` plays it, with the stage seconds of every step."""
+def _play_timed(runner: EpisodeRunner, task, images: bool, overlap: str | None = None
+                ) -> tuple[dict, list[dict]]:
+    """One episode as ``EpisodeRunner.run`` plays it (``overlap``: None, the spec's), with the
+    stage seconds of every step."""
     env, source = _StageClock(runner.env), _TimedSource(runner.source(task.spec))
     lat = task.spec.latency_steps
     res = run_episode(env, task.seed, arm=runner.arm, source=source, set_name=task.set,
                       record=False, images=images, latency_steps=lat,
-                      overlap=task.spec.overlap)
-    # call k of the source precedes step k (with no latency; with one, it runs on the loop's
-    # worker during step k); the loop's own time is the rest of the gap between steps
+                      overlap=overlap or task.spec.overlap)
+    # call k of the source precedes step k (with no latency; with one, it runs during step k,
+    # inside it or on the loop's worker thread); the loop's own time is the rest of the gap
+    # between steps
     for row, detect in zip(env.rows, source.seconds, strict=False):
         row["detector"] = detect
         between = row.pop("between")
@@ -162,8 +165,9 @@ def bench_detector(frames: int, seed: int, model: str | None) -> dict:
 def bench_loop(episodes: int, seed: int) -> dict:
     """Real-time factor of the loop in this process: oracle, ahsl-plus and AHSL on the same
     episodes, with the loop's latency (``LATENCY_STEPS``), and ahsl-plus without it (the
-    world waiting for the detector) and with its detector in a process of its own
-    (``controller.vision``: the same episodes)."""
+    world waiting for the detector), on a worker thread through the env step instead of
+    inside it (``overlap="thread"``) and with its detector in a process of its own
+    (``controller.vision``): the same episodes."""
     runner = EpisodeRunner()
     res: dict = {}
     try:
@@ -172,15 +176,19 @@ def bench_loop(episodes: int, seed: int) -> dict:
         # rendered (what a looking source pays besides its detector), ahsl-plus and AHSL
         plus0 = SourceSpec("detector", "ahsl-plus", latency_steps=0)
         plus_vp = SourceSpec("detector", "ahsl-plus", vision_process=True)
-        for label, spec, images in (("oracle", SourceSpec("oracle"), False),
-                                    ("oracle_rendered", SourceSpec("oracle"), True),
-                                    ("ahsl-plus", SourceSpec("detector", "ahsl-plus"), True),
-                                    ("ahsl", SourceSpec("detector", "ahsl"), True),
-                                    ("ahsl-plus_no_latency", plus0, True),
-                                    ("ahsl-plus_vision_process", plus_vp, True)):
+        plus = SourceSpec("detector", "ahsl-plus")
+        for label, spec, images, overlap in (
+                ("oracle", SourceSpec("oracle"), False, None),
+                ("oracle_rendered", SourceSpec("oracle"), True, None),
+                ("ahsl-plus", plus, True, None),
+                ("ahsl", SourceSpec("detector", "ahsl"), True, None),
+                ("ahsl-plus_no_latency", plus0, True, None),
+                ("ahsl-plus_worker_thread", plus, True, "thread"),
+                ("ahsl-plus_vision_process", plus_vp, True, None)):
             if spec.vision_process:  # its process started and warmed up outside the timing
                 runner.source(spec).detector.detect(np.zeros((240, 320, 3), np.uint8))
-            played = [_play_timed(runner, t, images) for t in episode_tasks(episodes, seed, spec)]
+            played = [_play_timed(runner, t, images, overlap)
+                      for t in episode_tasks(episodes, seed, spec)]
             rows = [row for row, _ in played]
             steps = [st for _, sts in played for st in sts]
             sim_s = sum(float(r["sim_time_s"]) for r in rows)
