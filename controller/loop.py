@@ -287,15 +287,17 @@ class _WhileDrawing:
         return job
 
     def run_until(self, job: _Job) -> None:
-        """Run the calls submitted up to ``job`` that have not run (in order: the tracker's)."""
+        """Run the calls submitted up to ``job`` that have not run, in order (the tracker's;
+        a call handed to a step that did not run it runs here, before the later ones)."""
         while not job.done:
             self._todo.popleft().run()
 
     def before_step(self) -> None:
-        """Hand the oldest call not yet run to the env's coming step."""
+        """Hand the oldest call not yet run to the env's coming step (it stays queued until
+        it has run)."""
         while self._todo and self._todo[0].done:
             self._todo.popleft()
-        self._env.run_while_drawing(self._todo.popleft().run if self._todo else None)
+        self._env.run_while_drawing(self._todo[0].run if self._todo else None)
 
     def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
         self._env.run_while_drawing(None)

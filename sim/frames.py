@@ -124,6 +124,18 @@ def wire_texture(cfg: FrameConfig, width: int, height: int, n_strands: int) -> n
     return (np.clip(base, 0, 1) * 255).astype(np.uint8)
 
 
+def _run_while(drawing, fn: Callable[[], None] | None) -> None:
+    """``fn()`` (if given) while the renderer's future ``drawing`` is being drawn; should it
+    raise, the renderer's thread is done with the scene before the error moves on."""
+    if fn is None:
+        return
+    try:
+        fn()
+    except BaseException:
+        drawing.result()
+        raise
+
+
 class FrameMaker:
     """Scene + renderer of one process: ``make(cfg)`` gives a :class:`Frame`."""
 
@@ -178,12 +190,7 @@ class FrameMaker:
         T = self.camera_pose_cv()
         if not image:
             drawing = self.renderer.render_segmentation_async(self.scene.data)
-            if while_drawing is not None:
-                try:
-                    while_drawing()
-                except BaseException:
-                    drawing.result()
-                    raise
+            _run_while(drawing, while_drawing)
             seg = drawing.result()
             self.last_timings = {**self.renderer.last_timings, "sky_s": 0.0, "sensor_s": 0.0,
                                  "render_wait_s": 0.0}
@@ -204,14 +211,9 @@ class FrameMaker:
         drawing = self.renderer.render_async(self.scene.data)
         t0 = time.perf_counter()
         prepared = self._sky_and_glare(cfg, T)
-        t1 = t2 = time.perf_counter()
-        if while_drawing is not None:
-            try:
-                while_drawing()
-            except BaseException:
-                drawing.result()  # the renderer's thread done with the scene before it moves
-                raise
-            t2 = time.perf_counter()
+        t1 = time.perf_counter()
+        _run_while(drawing, while_drawing)
+        t2 = time.perf_counter()
         rgb, seg = drawing.result()
         self.last_timings = {**self.renderer.last_timings, "sky_s": t1 - t0,
                              "render_wait_s": time.perf_counter() - t2}
