@@ -370,9 +370,8 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     n_wire = n_found = 0
     err_th: list[float] = []
     err_la: list[float] = []
-    drawing = overlap == "drawing" and hasattr(env, "run_while_drawing")
-    worker = None if not latency_steps else _WhileDrawing(env) if drawing \
-        else ThreadPoolExecutor(1)
+    drawing = bool(latency_steps) and overlap == "drawing" and hasattr(env, "run_while_drawing")
+    worker = _WhileDrawing(env) if drawing else ThreadPoolExecutor(1) if latency_steps else None
     pending: deque = deque()  # (features being computed, the info of their frame)
     used = None
     try:
@@ -387,7 +386,7 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
                     used = (*fut.result(), seen)
                 f, raw, seen = used
             qdot = ctl.act(obs["qpos"].astype(float), f, t)
-            if drawing and worker is not None:
+            if drawing:
                 worker.before_step()
             if seen["has_wire"]:
                 n_wire += 1
