@@ -90,11 +90,12 @@ def _integral_into(out: np.ndarray) -> np.ndarray:
 
     The sums are taken in the order of ``cv2.integral`` (prefix sums along each row, then
     each row added to the table's row above), so the table is bit-identical to it, for all
-    channels at once (``cv2.integral`` takes at most 4).
+    channels at once (``cv2.integral`` takes at most 4).  The prefix sums along the rows are
+    one sequential ``add.accumulate``; the rows are added one by one (an accumulate down the
+    columns of this layout is slower than the loop).
     """
     o = out[1:, 1:]
-    for x in range(1, o.shape[1]):
-        np.add(o[:, x - 1], o[:, x], out=o[:, x])
+    np.add.accumulate(o, axis=1, out=o)
     for y in range(1, o.shape[0]):
         np.add(o[y - 1], o[y], out=o[y])
     return out
