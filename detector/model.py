@@ -15,14 +15,13 @@ file in the same directory, then ``os.replace``).
 from __future__ import annotations
 
 import json
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from conventions import atomic_path
 
-from ._validate import DetectorError
+from ._validate import DetectorError, read_npz
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "ARRAY_KEYS", "save_model_file", "load_model_file"]
 
@@ -61,23 +60,15 @@ def load_model_file(path, method: str = "ahsl",
             f"{method} --data DIR --out MODEL` or pass an existing --model"
         )
     bad = f"model file {path} is not a wiregrasp {method} model"
+    z = read_npz(path, bad)
+    missing = [k for k in (*ARRAY_KEYS, "metadata") if k not in z]
+    if missing:
+        raise DetectorError(f"{bad} (missing {', '.join(missing)}); retrain it")
     try:
-        with open(path, "rb") as fh:
-            z = np.load(fh, allow_pickle=False)
-            if not hasattr(z, "files"):
-                raise DetectorError(f"{bad} (a bare .npy array, not an .npz archive)")
-            with z:
-                missing = [k for k in (*ARRAY_KEYS, "metadata") if k not in z.files]
-                if missing:
-                    raise DetectorError(f"{bad} (missing {', '.join(missing)}); retrain it")
-                arrays = {k: np.array(z[k], dtype=np.float64) for k in ARRAY_KEYS}
-                meta = json.loads(str(z["metadata"][()]))
-    except DetectorError:
-        raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, TypeError) as exc:
-        raise DetectorError(
-            f"{bad} or is corrupt ({type(exc).__name__}: {exc}); retrain it"
-        ) from None
+        arrays = {k: np.array(z[k], dtype=np.float64) for k in ARRAY_KEYS}
+        meta = json.loads(str(z["metadata"][()]))
+    except (ValueError, TypeError) as exc:
+        raise DetectorError(f"{bad} ({type(exc).__name__}: {exc}); retrain it") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise DetectorError(f"{bad} (metadata format is not {FORMAT!r})")
     if meta.get("format_version") != FORMAT_VERSION:

@@ -30,14 +30,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from conventions import atomic_path
 
-from ._validate import DetectorError, as_gray_uint8
+from ._validate import DetectorError, as_gray_uint8, read_npz
 from .band import BandFit, BandParams, band_evidence_vector, band_hypotheses
 from .core import Detection, bundled_model_path, with_patches
 from .line import line_endpoints, theta_lambda_from_line
@@ -546,18 +545,17 @@ def load_plus(path=None) -> AhslPlus:
     path = default_plus_model_path() if path is None else Path(path)
     bad = f"model file {path} is not a wiregrasp ahsl-plus model"
     if not path.is_file():
-        raise DetectorError(f"model file {path} does not exist; train one with "
-                            "detector.plustrain.train_plus or pass an existing path")
+        raise DetectorError(f"model file {path} does not exist; train one with `wiregrasp "
+                            "train --method ahsl-plus --data DIR --out MODEL` or pass an "
+                            "existing --model")
+    z = read_npz(path, bad)
+    if "metadata" not in z:
+        raise DetectorError(f"{bad} (no metadata); retrain it")
     try:
-        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-            if "metadata" not in z.files:
-                raise DetectorError(f"{bad} (no metadata); retrain it")
-            meta = json.loads(str(z["metadata"][()]))
-            arrays = {k: np.array(z[k], dtype=np.float64) for k in z.files if k != "metadata"}
-    except DetectorError:
-        raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, TypeError) as exc:
-        raise DetectorError(f"{bad} or is corrupt ({type(exc).__name__}: {exc})") from None
+        meta = json.loads(str(z["metadata"][()]))
+        arrays = {k: np.array(v, dtype=np.float64) for k, v in z.items() if k != "metadata"}
+    except (ValueError, TypeError) as exc:
+        raise DetectorError(f"{bad} ({type(exc).__name__}: {exc}); retrain it") from None
     if not isinstance(meta, dict) or meta.get("format") != PLUS_FORMAT \
             or meta.get("method") != PLUS_METHOD:
         raise DetectorError(f"{bad} (metadata format/method)")

@@ -213,7 +213,7 @@ def test_bad_model_files_are_named(trained_method, tmp_path):
         load(tmp_path / "missing.npz")
     junk = tmp_path / "junk.npz"
     junk.write_bytes(np.random.default_rng(0).bytes(2000))
-    with pytest.raises(detector.DetectorError, match="junk.npz"):
+    with pytest.raises(detector.DetectorError, match=r"junk.npz .*not an \.npz archive"):
         load(junk)
     good = det.save(tmp_path / "good.npz").read_bytes()
     cut = tmp_path / "cut.npz"
@@ -231,3 +231,31 @@ def test_bad_model_files_are_named(trained_method, tmp_path):
     with pytest.raises(detector.DetectorError,
                        match=f"is for method '{other.name}', not '{method}'"):
         load(other.save(tmp_path / "other.npz"))
+
+
+def test_bad_ahsl_plus_model_files_say_what_they_are(trained, tmp_path):
+    """load_plus names the file and what is wrong with it, and never unpickles."""
+    load = detector.load_plus
+    with pytest.raises(detector.DetectorError, match="does not exist; train one with "
+                                                     "`wiregrasp train --method ahsl-plus"):
+        load(tmp_path / "missing.npz")
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(np.random.default_rng(1).bytes(2000))
+    with pytest.raises(detector.DetectorError, match=r"junk.npz .*not an \.npz archive"):
+        load(junk)
+    npy = tmp_path / "renamed.npz"  # an .npy array under an .npz name
+    with open(npy, "wb") as fh:
+        np.save(fh, np.zeros(3))
+    with pytest.raises(detector.DetectorError, match=r"renamed.npz .*a bare \.npy array"):
+        load(npy)
+    good = load().save(tmp_path / "good.npz").read_bytes()
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(good[: len(good) // 3])
+    with pytest.raises(detector.DetectorError, match="cut.npz .*is damaged"):
+        load(cut)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, a=np.arange(3))
+    with pytest.raises(detector.DetectorError, match="foreign.npz .*no metadata"):
+        load(foreign)
+    with pytest.raises(detector.DetectorError, match="other.npz .*format/method"):
+        load(trained.save(tmp_path / "other.npz"))
