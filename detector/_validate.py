@@ -61,6 +61,13 @@ _ACCEPTED = (
 )
 
 
+def _conversion_hint(dt: np.dtype) -> str:
+    """How to bring an image of an unsupported dtype to uint8."""
+    if dt == np.uint16:
+        return "a 16-bit image: scale it, (a // 257).astype(np.uint8)"
+    return "convert values in 0..255 with np.clip(a, 0, 255).astype(np.uint8)"
+
+
 def as_gray_uint8(image, *, name: str = "image", min_side: int = 1) -> np.ndarray:
     """Validate an image and return it as a C-contiguous (H, W) uint8 grey image.
 
@@ -99,7 +106,7 @@ def as_gray_uint8(image, *, name: str = "image", min_side: int = 1) -> np.ndarra
     else:
         raise DetectorError(
             f"{name} has dtype {dt}, which is not supported; {_ACCEPTED} "
-            "(convert with np.clip(a, 0, 255).astype(np.uint8))"
+            f"({_conversion_hint(dt)})"
         )
     if img.ndim == 3:
         code = cv2.COLOR_RGB2GRAY if img.shape[2] == 3 else cv2.COLOR_RGBA2GRAY

@@ -153,11 +153,17 @@ def format_evaluation(res: dict) -> str:
 
 
 def read_image(path: str | Path):
-    """An image file as RGB (or grey) uint8; UsageError when it cannot be read."""
+    """An image file as RGB (or grey) uint8; UsageError when it cannot be read.
+
+    A 16-bit file (PNG or TIFF, full range 0..65535 by the formats' definition, as camera
+    drivers save raw frames) is scaled to 8 bits, value // 257 rounded: an 8-bit image saved
+    as 16 bits reads back as itself."""
     p = Path(path)
     img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED) if p.is_file() else None
     if img is None:
         raise UsageError(f"cannot read image {path}: not a file or not an image OpenCV reads")
+    if img.dtype == np.uint16:
+        img = ((img.astype(np.uint32) + 128) // 257).astype(np.uint8)
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_BGRA2RGB if img.shape[2] == 4 else cv2.COLOR_BGR2RGB)
     return img

@@ -130,6 +130,20 @@ def test_train_evaluate_detect_round_trip(cli, small_sets, tmp_path):
                    "lambda_px": d.lambda_px}
 
 
+def test_a_16_bit_image_file_is_read_as_its_8_bit_values(cli, small_sets, tmp_path):
+    # camera drivers save raw frames as 16-bit PNG or TIFF: an 8-bit frame saved with 16 bits
+    # (v * 257) gives the answer of the 8-bit frame
+    src = small_sets / "A" / "images" / "000003.png"
+    wide = tmp_path / "frame16.png"
+    assert cv2.imwrite(str(wide), cv2.imread(str(src), cv2.IMREAD_UNCHANGED).astype(np.uint16)
+                       * np.uint16(257))
+    r = cli("detect", str(src), str(wide))
+    assert r.returncode == 0, r.stderr
+    a, b = (json.loads(line) for line in r.stdout.strip().splitlines())
+    assert a.pop("image") == str(src) and b.pop("image") == str(wide)
+    assert a == b and a["found"]
+
+
 @pytest.mark.parametrize("make_bad, needle", [("missing", "does not exist"),
                                              ("garbage", "bad.npz"),
                                              ("image", "nothing.png")])
