@@ -87,6 +87,34 @@ def _write_json(path: str | None, payload: dict) -> None:
                                         + "\n").encode())
 
 
+# Where each command writes (checked before it runs, so that a wrong path costs no work):
+# options naming a file, and the commands whose --out is a folder.
+_FILE_OPTIONS = ("json", "gallery", "video")
+_FILE_OUT = ("train", "self-mask")
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """UsageError when an output path names a folder where a file goes, or a file where a
+    folder goes (or a folder inside a file)."""
+    files = [(f"--{k}", getattr(args, k, None)) for k in _FILE_OPTIONS]
+    folders = []
+    if getattr(args, "out", None) is not None:
+        (files if args.command in _FILE_OUT else folders).append(("--out", args.out))
+    for opt, value in files:
+        if value and Path(value).is_dir():
+            raise UsageError(f"{opt} {value} is a folder; give the path of a file to write")
+    for opt, value in folders:
+        if value and Path(value).exists() and not Path(value).is_dir():
+            raise UsageError(f"{opt} {value} is a file; give a folder (created if missing)")
+    for opt, value in files + folders:
+        if value:
+            blocker = next((q for q in Path(value).absolute().parents
+                            if q.exists() and not q.is_dir()), None)
+            if blocker is not None:
+                raise UsageError(f"{opt} {value}: {blocker} is a file, not a folder; give "
+                                 "another path")
+
+
 def _workers(text: str) -> int:
     value = _positive_int(text)
     if value > 64:
@@ -473,6 +501,7 @@ def main(argv: list[str] | None = None) -> int:
     prog = f"wiregrasp {args.command}"
     one_thread_per_process()
     try:
+        _check_outputs(args)
         return int(args.func(args) or 0)
     except USER_ERRORS as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
