@@ -26,7 +26,8 @@ episode in ten the wire starts out of view, 42 to 47 degrees to the side of the 
   still runs (the oracle counts the wire's visible pixels), physics, rangefinders and labels are
   the same, and no random draw depends on it, so the episode is the same, about four times as
   fast (a control step 4.4 ms against 17.4 ms, ``wiregrasp bench --only loop`` on the shared
-  2-core machine; its stage table has the cost of each part of a step).
+  2-core machine; its stage table has the cost of each part of a step).  Any other option is
+  a ValueError (a misspelt one would silently give another episode).
 - Reward: ``-|λ|/160 - |θ|/90`` (alignment) ``- |d - d*|/0.3`` (approach to the seated distance
   d* of the camera from the wire axis) ``+ 10`` once the grasp holds; terms in ``info``.
 - Terminates when the grasp holds or the arm touches an obstacle; truncates after 20 s of
@@ -95,6 +96,9 @@ REWARD_NO_WIRE = -2.0  # out of view: as bad as λ and θ both at the end of the
 READY_POSTURE = {"shoulder_pitch": 0.3, "elbow_pitch": -1.8, "wrist_pitch": 1.5}
 QVEL_BOUND = 3.0  # observed joint velocities are clipped to 3 x the velocity limits
 RANGE_MAX_M = 50.0  # observed ranges are clipped here (the ground is 10 m away)
+
+
+RESET_OPTIONS = ("set", "images")  # reset(options=...): see the module docstring
 
 
 class StartPoseError(RuntimeError):
@@ -287,6 +291,10 @@ class GroundWireGraspEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        unknown = sorted(set(options or {}) - set(RESET_OPTIONS), key=str)
+        if unknown:  # a misspelt option would silently give another episode
+            raise ValueError(f"unknown reset option(s) {unknown}; the options are "
+                             f"{', '.join(RESET_OPTIONS)}")
         super().reset(seed=seed)
         self._while_drawing = None
         rng = self.np_random

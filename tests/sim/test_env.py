@@ -137,6 +137,16 @@ def test_bad_action_is_an_error(env):
         env.step(np.zeros(2, np.float32))
 
 
+@pytest.mark.parametrize("options, words", [({"sett": "A"}, "unknown reset option(s) ['sett']"),
+                                            ({"set": "C"}, "must be one of")])
+def test_a_bad_reset_option_is_an_error_not_another_episode(env, options, words):
+    with pytest.raises(ValueError) as exc:
+        env.reset(seed=0, options=options)
+    assert words in str(exc.value)
+    obs, info = env.reset(seed=0, options={"set": "A", "images": False})  # still usable
+    assert info["set"] == "A"
+
+
 def test_no_mujoco_warnings_over_one_second(env):
     env.reset(seed=9)
     for _ in range(20):
