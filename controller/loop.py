@@ -171,6 +171,9 @@ class DetectorSource(_TrackedSource):
 
     def __init__(self, detector, name: str = "ahsl", beam_names: list[str] | None = None,
                  obs_range_names: list[str] | None = None):
+        if not callable(getattr(detector, "detect", None)):
+            raise TypeError(f"a detector needs a detect(image) method returning a "
+                            f"detector.Detection; got {type(detector).__name__}")
         self.detector = detector
         self.name = name
         self._perm = None

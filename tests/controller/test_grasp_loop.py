@@ -2,6 +2,7 @@
 seed gives the same episode whatever the number of workers."""
 
 import json
+import pathlib
 
 import gymnasium as gym
 import numpy as np
@@ -196,3 +197,8 @@ def test_a_bad_overlap_is_refused(plain_env):
 def test_a_bad_latency_is_refused(plain_env, bad):
     with pytest.raises(ValueError, match="latency_steps"):
         run_episode(plain_env, 101, images=False, latency_steps=bad)
+
+
+def test_a_detector_without_detect_is_refused_before_the_episode(plain_env):
+    with pytest.raises(TypeError, match=r"detect\(image\) method"):
+        run_episode(plain_env, 101, detector=pathlib.Path("model.npz"))  # a path, not a model
