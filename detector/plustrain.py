@@ -326,7 +326,11 @@ def fit_frame_decision(det: AhslPlus, p_oof, images, truths, valid, ignore, rng,
     F = np.concatenate([t[0] for t in tables])
     ok = np.concatenate([t[1] for t in tables])
     if len(F) == 0 or np.unique(ok).size < 2:
-        raise DetectorError("the training frames give no usable line hypotheses")
+        kind = ("no line hypotheses" if len(F) == 0 else
+                f"{len(F)} line hypotheses, all {'right' if ok.all() else 'wrong'}")
+        raise DetectorError(
+            f"the {nf} training frames give {kind}: the frame decision learns from right and "
+            "wrong ones; train on more frames (a few dozen of each set, as generated)")
     owner = np.concatenate([np.full(len(t[0]), i) for i, t in enumerate(tables)])
 
     def fit_ver(rows):
@@ -338,10 +342,12 @@ def fit_frame_decision(det: AhslPlus, p_oof, images, truths, valid, ignore, rng,
                               float(lr.intercept_[0]))
 
     ver = fit_ver(np.ones(len(F), bool))
-    s_oof = np.zeros(len(F))
+    # held-out scores; a fold whose other frames hold right or wrong hypotheses only (a few
+    # training frames) has no model of its own, and its frames take the full model's scores
+    s_oof = ver.logit(F)
     for k in range(folds):
         rows = fold[owner] != k
-        if rows.all() or not rows.any():
+        if rows.all() or np.unique(ok[rows]).size < 2:
             continue
         s_oof[~rows] = fit_ver(rows).logit(F[~rows])
     thr, acc = _choose_threshold([s_oof[owner == i] for i in range(nf)],

@@ -63,6 +63,12 @@ def train_method(method: str, data: list, *, seed: int = 0, patch_size: int = 12
     its classifiers and frame threshold are chosen on held-out folds of the training frames).
     Every method learns off the robot's own pixels (the self mask), as it detects."""
     rng = np.random.default_rng(seed)
+    seen = {}
+    for d in data:
+        key = Path(d).resolve()
+        if key in seen:
+            raise UsageError(f"--data {d} is given twice (as {seen[key]} too): each set once")
+        seen[key] = d
     sets = [open_dataset(d) for d in data]
     samples = training_samples(sets, patch_size, per_image, rng, frames_per_set,
                                progress=progress)

@@ -72,6 +72,31 @@ def test_the_default_train_gives_a_usable_model(cli, small_sets, tmp_path):
         assert acc >= TRAINED_MIN and acc > none + 0.5, (s, acc, none)
 
 
+@pytest.mark.parametrize("count, seed, outcome", [
+    (3, 77, "trained ahsl-plus on 3 frames"),  # a cross-fit fold with right hypotheses only
+    (4, 77, "line hypotheses, all right"),  # nothing for the frame decision to learn from
+])
+def test_training_on_a_few_frames_trains_or_says_why(refusal, tmp_path, count, seed, outcome):
+    # on a handful of frames the model is trained, or refused in one line with what to do:
+    # never a traceback (scikit-learn's, before)
+    few = tmp_path / "few"
+    generate("B", count, seed, few, workers=1, progress=False)
+    p = refusal("train", "--data", str(few), "--out", str(tmp_path / "m.npz"), "--quiet")
+    if p.returncode == 0:
+        assert outcome in p.stdout and detector.load_plus(tmp_path / "m.npz")
+    else:
+        lines = p.stderr.strip().splitlines()
+        assert p.returncode == 2 and len(lines) == 1 and outcome in lines[0], p.stderr
+        assert "train on more frames" in lines[0] and not (tmp_path / "m.npz").exists()
+
+
+def test_a_data_set_given_twice_is_refused(refusal, small_sets, tmp_path):
+    a = small_sets / "A"
+    p = refusal("train", "--data", str(a), f"{a}/", "--out", str(tmp_path / "d.npz"))
+    assert p.returncode == 2 and "is given twice" in p.stderr.strip().splitlines()[0]
+    assert not (tmp_path / "d.npz").exists()
+
+
 @pytest.mark.slow
 def test_gallery_draws_the_worst_frames_and_each_frame_has_its_groups(cli, small_sets, tmp_path):
     png, out = tmp_path / "worst.png", tmp_path / "eval.json"
