@@ -187,13 +187,15 @@ def _rate(k: int, n: int) -> float:
 
 
 def evaluate(
-    detect_fn: Callable, frames: Iterable[tuple], *, method: str = "ahsl"
+    detect_fn: Callable, frames: Iterable[tuple], *, method: str | None = None
 ) -> dict:
     """Run ``detect_fn(input) -> Detection`` over ``(input, label)`` or ``(input, label,
     mask)`` and score it (docs/CONVENTIONS.md §1).
 
     ``label`` has the keys ``has_wire, theta_deg, lambda_px`` and, for the breakdowns,
     ``wire_width_px``, ``depth_m``, ``light_bucket``, ``obstacle``, ``set``, ``index``.
+    ``method`` names the method in the result (default: the ``name`` of the detector whose
+    bound ``detect`` is passed, else ``"detector"``).
     Returns a JSON-able dict: method, n, correct, accuracy, ms_per_frame (time inside
     ``detect_fn`` only); wire / no_wire {n, correct, accuracy}; misses, wrong_line,
     false_alarms; mean_abs_dtheta_deg / mean_abs_dlambda_px over wire frames where a line was
@@ -256,7 +258,8 @@ def evaluate(
                     "accuracy": _rate(rows[k][1], rows[k][0])} for k in keys}
 
     res = {
-        "method": method,
+        "method": method or str(getattr(getattr(detect_fn, "__self__", None), "name", None)
+                                or "detector"),
         "n": n,
         "correct": int(correct),
         "accuracy": _rate(correct, n),

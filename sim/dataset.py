@@ -119,6 +119,9 @@ def open_dataset(path: str | Path) -> Dataset:
     """Read a complete data set; anything else raises :class:`DatasetError` saying what to do."""
     root = Path(path)
     mpath = root / "manifest.json"
+    if root.exists() and not root.is_dir():
+        raise DatasetError(f"data set {root} is a file, not a data set's folder; give the "
+                           "folder 'wiregrasp generate' wrote")
     if not root.is_dir():
         raise DatasetError(f"data set {root} does not exist; create it with 'wiregrasp generate'")
     try:

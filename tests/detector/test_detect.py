@@ -159,6 +159,9 @@ def test_evaluate_scores_the_trained_detector(trained):
     res = detector.evaluate(lambda img: trained.detect(img, ignore=no_robot),
                             [(f[0], f[1]) for f in frames])
     assert res["n"] == 2 and res["correct"] == 2 and res["accuracy"] == 1.0
+    assert res["method"] == "detector"  # a bare function names no method
+    # a detector's own detect names its method (before, every result said "ahsl")
+    assert detector.evaluate(trained.detect, [])["method"] == trained.name
 
 
 def test_bench_reports_its_figures_on_one_frame(trained):

@@ -107,6 +107,8 @@ def test_corrupt_data_sets_are_reported(reference, tmp_path):
         open_dataset(bad)
     with pytest.raises(DatasetError, match="does not exist"):
         open_dataset(tmp_path / "nowhere")
+    with pytest.raises(DatasetError, match="is a file, not a data set's folder"):
+        open_dataset(bad / "labels.csv")
     shutil.rmtree(bad)
     shutil.copytree(reference, bad)
     (bad / "images" / "000002.png").write_bytes(b"garbage")
