@@ -12,7 +12,7 @@ from conventions import line_from_theta_lambda
 
 from .dataset import write_png
 
-__all__ = ["draw_line", "annotate", "contact_sheet"]
+__all__ = ["draw_line", "draw_text", "annotate", "contact_sheet"]
 
 
 def draw_line(img: np.ndarray, theta_deg: float, lambda_px: float, colour, thickness=1) -> None:
@@ -23,6 +23,23 @@ def draw_line(img: np.ndarray, theta_deg: float, lambda_px: float, colour, thick
     p0 = (int(round(u0 - s * du)), int(round(v0 - s * dv)))
     p1 = (int(round(u0 + s * du)), int(round(v0 + s * dv)))
     cv2.line(img, p0, p1, colour, thickness, cv2.LINE_AA)
+
+
+_OUTLINE = tuple((dx, dy) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dx or dy)
+
+
+def draw_text(img: np.ndarray, text: str, org: tuple[int, int], colour=(255, 255, 255),
+              size: float = 0.4) -> None:
+    """Draw ``text`` in place at ``org`` (its baseline's left end), in ``colour`` with a black
+    outline one pixel wide, legible on sky and wire alike.  The outline is the same thin text
+    drawn at the eight one-pixel offsets: a thicker stroke would not do, since OpenCV 5 sets
+    thick text wider (its glyphs' advances grow with the thickness), so the outline would
+    drift away from the letters along the line."""
+    x, y = org
+    for dx, dy in _OUTLINE:
+        cv2.putText(img, text, (x + dx, y + dy), cv2.FONT_HERSHEY_SIMPLEX, size, (0, 0, 0), 1,
+                    cv2.LINE_AA)
+    cv2.putText(img, text, (x, y), cv2.FONT_HERSHEY_SIMPLEX, size, colour, 1, cv2.LINE_AA)
 
 
 def annotate(image: np.ndarray, row: dict, detection: dict | None = None,
@@ -43,10 +60,7 @@ def annotate(image: np.ndarray, row: dict, detection: dict | None = None,
     if detection is not None and detection.get("found"):
         draw_line(img, detection["theta_deg"], detection["lambda_px"], (255, 0, 255))
     text += f" {row.get('light_bucket', '')}"
-    cv2.putText(img, text, (4, img.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3,
-                cv2.LINE_AA)
-    cv2.putText(img, text, (4, img.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
-                (255, 255, 255), 1, cv2.LINE_AA)
+    draw_text(img, text, (4, img.shape[0] - 6))
     return img
 
 

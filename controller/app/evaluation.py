@@ -11,7 +11,7 @@ from tqdm import tqdm
 
 import detector
 from detector.metrics import oracle_patch_labels
-from sim.contact import contact_sheet, draw_line
+from sim.contact import contact_sheet, draw_line, draw_text
 from sim.dataset import open_dataset
 
 from .errors import UsageError
@@ -96,9 +96,7 @@ def _tile(image: np.ndarray, row: dict, d, rec: dict) -> np.ndarray:
     if rec.get("halves") == "one half hidden":
         text += " (half hidden)"
     text = f"#{row['index']} {row.get('set', '')} {text}"
-    for colour, width in (((0, 0, 0), 3), ((255, 255, 255), 1)):
-        cv2.putText(img, text, (4, img.shape[0] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour,
-                    width, cv2.LINE_AA)
+    draw_text(img, text, (4, img.shape[0] - 6))
     return img
 
 

@@ -14,7 +14,7 @@ import imageio.v2 as imageio
 import numpy as np
 
 from conventions import atomic_path
-from sim.contact import draw_line
+from sim.contact import draw_line, draw_text
 
 __all__ = ["EpisodeVideo", "record_episode"]
 
@@ -23,8 +23,7 @@ SCALE = 2
 
 def _text(img: np.ndarray, text: str, org: tuple[int, int], colour=(255, 255, 255),
           size: float = 0.5) -> None:
-    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, size, (0, 0, 0), 3, cv2.LINE_AA)
-    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, size, colour, 1, cv2.LINE_AA)
+    draw_text(img, text, org, colour, size)
 
 
 class EpisodeVideo:
