@@ -119,12 +119,17 @@ def gallery(detect, ds, records: list[dict], path: str | Path,
     return contact_sheet(tiles, path, columns=4)
 
 
+def _share(group: dict) -> str:
+    """A group's accuracy to three places, or "-" for a group without frames."""
+    return f"{group['accuracy']:.3f}" if group["n"] else "-"
+
+
 def format_evaluation(res: dict) -> str:
     """The figures of an evaluation as a few lines of text."""
     what = " line step on oracle patches (its ceiling)" if res.get("oracle_patches") else ""
     lines = [f"{res['method']}{what}: accuracy {res['accuracy']:.3f} ({res['correct']}/"
              f"{res['n']}), {res['ms_per_frame']:.2f} ms/frame"]
-    parts = [f"{k.replace('_', '-')} {res[k]['accuracy']:.3f} (n={res[k]['n']})"
+    parts = [f"{k.replace('_', '-')} {_share(res[k])} (n={res[k]['n']})"
              for k in ("wire", "no_wire") if isinstance(res.get(k), dict)]
     if parts:
         lines.append("  frames with a wire / without: " + ", ".join(parts))
@@ -135,7 +140,7 @@ def format_evaluation(res: dict) -> str:
         groups = res.get("by", {}).get(key)
         if groups:
             lines.append(f"  {title}: " + ", ".join(
-                f"{k} {v['accuracy']:.3f} (n={v['n']})" for k, v in groups.items()))
+                f"{k} {_share(v)} (n={v['n']})" for k, v in groups.items()))
     lines.append(f"  misses {res['misses']}, wrong line {res['wrong_line']}, false alarms "
                  f"{res['false_alarms']}; over wire frames with a line: mean |dtheta| "
                  f"{res['mean_abs_dtheta_deg']:.2f} deg, mean |dlambda| "

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import detector
-from controller.app.evaluation import evaluate_dataset, worst_frames
+from controller.app.evaluation import evaluate_dataset, format_evaluation, worst_frames
 from sim.dataset import open_dataset, write_png
 from sim.generate import generate
 
@@ -185,3 +185,12 @@ def test_bad_model_or_image_is_one_line_exit_2(refusal, tmp_path, make_bad, need
     assert r.returncode == 2 and r.stdout == ""
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in r.stderr, r.stderr
+
+
+def test_the_text_report_says_nan_nowhere():
+    # a set whose frames all show the wire has no no-wire group: "-", not "nan"
+    found = detector.Detection(True, 5.0, 10.0)
+    wire = {"has_wire": 1, "theta_deg": 5.0, "lambda_px": 10.0, "wire_width_px": 18.0,
+            "depth_m": 0.2, "set": "A", "obstacle": "none", "light_bucket": "normal"}
+    text = format_evaluation(detector.evaluate(lambda d: d, [(found, wire)] * 3))
+    assert "nan" not in text and "no-wire - (n=0)" in text and "wire 1.000 (n=3)" in text
