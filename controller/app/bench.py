@@ -204,6 +204,9 @@ def bench_loop(episodes: int, seed: int) -> dict:
                                         for k in STAGES} if steps else {}}
     finally:
         runner.close()
+    ref = res.get("oracle_rendered", {}).get("realtime_factor")
+    for v in res.values():  # the host's speed cancels out of this one
+        v["relative_to_oracle_rendered"] = v["realtime_factor"] / ref if ref else None
     return res
 
 
@@ -229,9 +232,12 @@ def run(only: str = "all", frames: int = 40, seed: int = 2024, model: str | None
         r = bench_loop(max(1, frames // 20), seed)
         figures["loop"] = r
         for k, v in r.items():
+            rel = v.get("relative_to_oracle_rendered")
             print(f"loop ({k}): real-time factor {v['realtime_factor']:.2f} over {v['episodes']} "
                   f"episodes ({v['sim_s']:.1f} s simulated in {v['wall_s']:.1f} s), "
-                  f"{v['ms_per_step']:.1f} ms per 50 ms control step")
+                  f"{v['ms_per_step']:.1f} ms per 50 ms control step"
+                  + (f"; {rel:.2f} x the oracle with its image" if rel and k != "oracle_rendered"
+                     else ""))
         print(stage_table(r))
     return figures
 

@@ -37,3 +37,21 @@ def test_detector_bench_figures(capsys):
         assert _positive(r[key]), key
     assert r["patch_label_agreement"] >= 0.99  # the bundled model: fast path = reference path
     assert r["table"] in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_loop_bench_figures(capsys):
+    figures = bench.run(only="loop", frames=20, progress=False)  # one episode a source
+    r = figures["loop"]
+    assert set(r) == {"oracle", "oracle_rendered", "ahsl-plus", "ahsl", "ahsl-plus_no_latency",
+                      "ahsl-plus_worker_thread", "ahsl-plus_vision_process"}
+    for k, v in r.items():
+        assert v["episodes"] == 1 and _positive(v["realtime_factor"]), k
+        # the host's speed cancels: each source against the oracle with its image, same run
+        assert v["relative_to_oracle_rendered"] == pytest.approx(
+            v["realtime_factor"] / r["oracle_rendered"]["realtime_factor"]), k
+        assert all(_positive(x) or x == 0 for x in v["stages_ms"].values()), k
+    assert r["oracle"]["realtime_factor"] > r["oracle_rendered"]["realtime_factor"]
+    printed = capsys.readouterr().out
+    rel = r["ahsl-plus"]["relative_to_oracle_rendered"]
+    assert f"{rel:.2f} x the oracle with its image" in printed
