@@ -162,12 +162,13 @@ def bench_detector(frames: int, seed: int, model: str | None) -> dict:
                               others={"ahsl-plus (bundled, colour frames)": detector.load_plus()})
 
 
-def bench_loop(episodes: int, seed: int) -> dict:
+def bench_loop(episodes: int, seed: int, sources: tuple[str, ...] | None = None) -> dict:
     """Real-time factor of the loop in this process: oracle, ahsl-plus and AHSL on the same
     episodes, with the loop's latency (``LATENCY_STEPS``), and ahsl-plus without it (the
     world waiting for the detector), on a worker thread through the env step instead of
     inside it (``overlap="thread"``) and with its detector in a process of its own
-    (``controller.vision``): the same episodes."""
+    (``controller.vision``): the same episodes.  ``sources``: only these of the labels
+    (default all)."""
     runner = EpisodeRunner()
     res: dict = {}
     try:
@@ -185,6 +186,8 @@ def bench_loop(episodes: int, seed: int) -> dict:
                 ("ahsl-plus_no_latency", plus0, True, None),
                 ("ahsl-plus_worker_thread", plus, True, "thread"),
                 ("ahsl-plus_vision_process", plus_vp, True, None)):
+            if sources is not None and label not in sources:
+                continue
             if spec.vision_process:  # its process started and warmed up outside the timing
                 runner.source(spec).detector.detect(np.zeros((240, 320, 3), np.uint8))
             played = [_play_timed(runner, t, images, overlap)

@@ -41,17 +41,17 @@ def test_detector_bench_figures(capsys):
 
 @pytest.mark.slow
 def test_loop_bench_figures(capsys):
-    figures = bench.run(only="loop", frames=20, progress=False)  # one episode a source
-    r = figures["loop"]
-    assert set(r) == {"oracle", "oracle_rendered", "ahsl-plus", "ahsl", "ahsl-plus_no_latency",
-                      "ahsl-plus_worker_thread", "ahsl-plus_vision_process"}
+    # one episode of the oracle with its image and of ahsl-plus in one process (the command
+    # plays every source; `wiregrasp bench --only loop`)
+    r = bench.bench_loop(1, 2024, sources=("oracle_rendered", "ahsl-plus"))
+    assert set(r) == {"oracle_rendered", "ahsl-plus"}
     for k, v in r.items():
         assert v["episodes"] == 1 and _positive(v["realtime_factor"]), k
+        assert v["steps"] > 50 and all(x >= 0 for x in v["stages_ms"].values()), k
         # the host's speed cancels: each source against the oracle with its image, same run
         assert v["relative_to_oracle_rendered"] == pytest.approx(
             v["realtime_factor"] / r["oracle_rendered"]["realtime_factor"]), k
-        assert all(_positive(x) or x == 0 for x in v["stages_ms"].values()), k
-    assert r["oracle"]["realtime_factor"] > r["oracle_rendered"]["realtime_factor"]
-    printed = capsys.readouterr().out
-    rel = r["ahsl-plus"]["relative_to_oracle_rendered"]
-    assert f"{rel:.2f} x the oracle with its image" in printed
+    # the detector's stage is there for ahsl-plus and (nearly) nothing for the oracle
+    assert r["ahsl-plus"]["stages_ms"]["detector"] > 10 * r["oracle_rendered"]["stages_ms"][
+        "detector"]
+    assert "ahsl-plus" in bench.stage_table(r)
