@@ -291,6 +291,8 @@ class GroundWireGraspEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if self._maker is None:
+            raise RuntimeError("this env is closed; make a new one (gym.make(sim.ENV_ID))")
         unknown = sorted(set(options or {}) - set(RESET_OPTIONS), key=str)
         if unknown:  # a misspelt option would silently give another episode
             raise ValueError(f"unknown reset option(s) {unknown}; the options are "
@@ -336,6 +338,8 @@ class GroundWireGraspEnv(gym.Env):
         return obs, info
 
     def step(self, action):
+        if self._maker is None:
+            raise RuntimeError("this env is closed; make a new one (gym.make(sim.ENV_ID))")
         if self._cfg is None:
             raise RuntimeError("call reset() before step()")
         a = np.asarray(action, dtype=np.float64).reshape(-1)

@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from conventions import Intrinsics, atomic_write_bytes
 
-from .config import GenerationOptions, frame_rng
+from .config import SETS, GenerationOptions, frame_rng
 from .dataset import GENERATOR_VERSION, DatasetError, encode_png, write_labels_csv, write_png
 from .distributed import ray_map
 from .frames import FrameMaker
@@ -175,6 +175,10 @@ def generate(
     ``ray_address``: render on that Ray cluster's workers instead of local processes (the
     driver writes the files, so the cluster needs no shared disk); the same files result.
     """
+    if set_name not in SETS:
+        raise ValueError(f"set must be one of {', '.join(SETS)}, got {set_name!r}")
+    if int(count) < 1:
+        raise ValueError(f"count must be at least 1, got {count}")
     opts = opts or GenerationOptions()
     out = Path(out)
     manifest = manifest_for(set_name, seed, count, opts)

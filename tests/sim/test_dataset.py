@@ -85,6 +85,14 @@ def test_refuses_to_write_over_another_set(reference):
     assert again.rendered == 0
 
 
+@pytest.mark.parametrize("set_name, count, words", [("C", 2, "set must be one of A, B"),
+                                                     ("A", 0, "count must be at least 1")])
+def test_generate_refuses_a_bad_set_or_count(tmp_path, set_name, count, words):
+    with pytest.raises(ValueError, match=words):
+        generate(set_name, count, 1, tmp_path / "s", workers=1, progress=False)
+    assert not (tmp_path / "s").exists()
+
+
 def test_refuses_a_foreign_directory(tmp_path):
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(DatasetError, match="not empty"):

@@ -140,11 +140,23 @@ def test_bad_action_is_an_error(env):
 @pytest.mark.parametrize("options, words", [({"sett": "A"}, "unknown reset option(s) ['sett']"),
                                             ({"set": "C"}, "must be one of")])
 def test_a_bad_reset_option_is_an_error_not_another_episode(env, options, words):
+    # (a good reset first: Gymnasium's env checker breaks if an env's first reset raises)
+    env.reset(seed=0, options={"images": False})
     with pytest.raises(ValueError) as exc:
         env.reset(seed=0, options=options)
     assert words in str(exc.value)
     obs, info = env.reset(seed=0, options={"set": "A", "images": False})  # still usable
     assert info["set"] == "A"
+
+
+def test_a_closed_env_says_so():
+    e = gym.make(sim.ENV_ID)
+    e.reset(seed=0, options={"images": False})
+    e.close()
+    e.close()  # twice is harmless
+    for call in (lambda: e.reset(seed=0), lambda: e.unwrapped.step(np.zeros(6))):
+        with pytest.raises(RuntimeError, match="this env is closed; make a new one"):
+            call()
 
 
 def test_no_mujoco_warnings_over_one_second(env):
