@@ -42,11 +42,15 @@ def robot_mask(shape: tuple[int, ...]) -> np.ndarray | None:
 
 def resolve_ignore(ignore, shape: tuple[int, ...]) -> np.ndarray | None:
     """The pixels to disregard in an image of ``shape``: ``ignore`` when given (an (H, W)
-    bool mask; an all-False one disregards nothing), else the robot's self mask."""
+    bool mask; an all-False one, or ``False``, disregards nothing), else the robot's self
+    mask."""
     if ignore is None:
         return robot_mask(shape)
+    if ignore is False:  # a frame of another camera: nothing of this robot is in it
+        return None
     mask = np.asarray(ignore, dtype=bool)
     if mask.shape != tuple(shape[:2]):
         raise DetectorError(f"ignore mask has shape {mask.shape}; the image is {tuple(shape[:2])}"
-                            ": pass an (H, W) bool mask of the image's size")
+                            ": pass an (H, W) bool mask of the image's size, or False to "
+                            "disregard nothing")
     return mask

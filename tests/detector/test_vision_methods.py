@@ -68,6 +68,16 @@ def test_grey_colour_and_float_agree(vision_detector):
     assert a.found and _same(a, b) and _same(b, c)
 
 
+def test_ignore_false_disregards_nothing(vision_detector):
+    # a frame of another camera: ignore=False, the same as an all-False mask
+    img, _, _ = draw_frame(14, -20, rng=6)
+    a = vision_detector.detect(img, ignore=False)
+    b = vision_detector.detect(img, ignore=np.zeros(SHAPE, bool))
+    assert a.found and _same(a, b)
+    with pytest.raises(detector.DetectorError, match="or False to disregard nothing"):
+        vision_detector.detect(img, ignore=np.zeros((10, 10), bool))
+
+
 def test_same_rng_same_answer(vision_detector):
     img, _, _ = draw_frame(-18, 25, rng=3, bright=False)
     a, b = vision_detector.detect(img, rng=4), vision_detector.detect(img, rng=4)
