@@ -6,10 +6,11 @@
 - detector: the AHSL pipeline against the straightforward reference (scikit-image LBP on each
   patch and scikit-learn's ``SVC.predict``) and OpenCV's Canny + HoughLines on the same frames.
 - loop: the closed loop's real-time factor (simulated seconds per wall second, 20 Hz camera, one
-  process) with AHSL in the loop against the same episodes with the oracle's features, played
-  without the camera image (the env and controller alone) and with it rendered; and for each,
-  the median cost of a control step's stages (:data:`STAGES`), so that a change to any of them
-  shows before and after.
+  process) with ahsl-plus and the paper's AHSL in the loop against the same episodes with the
+  oracle's features, played without the camera image (the env and controller alone) and with
+  it rendered (each source's figure is also given as a multiple of that one, where the host's
+  speed cancels out); and for each, the median cost of a control step's stages
+  (:data:`STAGES`), so that a change to any of them shows before and after.
 """
 
 from __future__ import annotations

@@ -475,7 +475,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frames per set (default 12)")
     m.add_argument("--seed", type=_seed, default=7, help="seed (default 7)")
     m.add_argument("--episodes", type=_positive_int, default=10,
-                   help="closed-loop grasp episodes with AHSL in the loop (default 10)")
+                   help="closed-loop grasp episodes with ahsl-plus in the loop (default 10)")
     m.add_argument("--workers", type=_workers, default=min(2, os.cpu_count() or 1),
                    help="worker processes for the episodes (default: 2, or 1 on one core)")
     common(m)
