@@ -90,7 +90,7 @@ def _write_json(path: str | None, payload: dict) -> None:
 # Where each command writes (checked before it runs, so that a wrong path costs no work):
 # options naming a file, and the commands whose --out is a folder.
 _FILE_OPTIONS = ("json", "gallery", "video")
-_FILE_OUT = ("train", "self-mask")
+_FILE_OUT = {"train": ".npz", "self-mask": ".png"}  # --out names a file of this kind
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
@@ -113,6 +113,9 @@ def _check_outputs(args: argparse.Namespace) -> None:
             if blocker is not None:
                 raise UsageError(f"{opt} {value}: {blocker} is a file, not a folder; give "
                                  "another path")
+    kind = _FILE_OUT.get(args.command)
+    if kind and not str(args.out).lower().endswith(kind):
+        raise UsageError(f"--out {args.out}: give a path ending in {kind}")
 
 
 def _workers(text: str) -> int:

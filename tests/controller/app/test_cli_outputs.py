@@ -18,6 +18,8 @@ import pytest
     (["campaign", "--out", "{f}"], "--out {f} is a file"),
     (["reproduce", "--out", "{f}/r"], "{f} is a file, not a folder"),
     (["demo", "--out", "{f}"], "--out {f} is a file"),
+    (["train", "--data", "{d}", "--out", "{d}/model.txt"], "give a path ending in .npz"),
+    (["self-mask", "--out", "{d}/mask.jpg"], "give a path ending in .png"),
 ])  # fmt: skip
 def test_a_wrong_kind_of_output_path_is_refused_before_any_work(refusal, tmp_path, args,
                                                                   needle):
