@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import zipfile
 from pathlib import Path
 
@@ -35,6 +36,21 @@ def read_npz(path: Path, bad: str) -> dict[str, np.ndarray]:
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, TypeError) as exc:
         raise DetectorError(f"{bad} or is damaged ({type(exc).__name__}: {exc}); retrain it") \
             from None
+
+
+def check_model_method(z: dict, path: Path, method: str, fmt: str) -> None:
+    """Raise :class:`DetectorError` when the archive ``z`` read from ``path`` is a wiregrasp
+    model (metadata format ``fmt``) of another method than ``method``, naming it; anything
+    else is left to the loader's own checks."""
+    try:
+        meta = json.loads(str(z["metadata"][()]))
+    except (KeyError, ValueError, TypeError):
+        return
+    other = meta.get("method") if isinstance(meta, dict) and meta.get("format") == fmt else None
+    if other is not None and other != method:
+        raise DetectorError(f"model file {path} is for method {other!r}, not {method!r}: use "
+                            f"it with --method {other}, or pass a model trained with --method "
+                            f"{method}")
 
 
 def check_choice(name: str, value: str, valid: tuple[str, ...]) -> str:

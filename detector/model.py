@@ -21,7 +21,7 @@ import numpy as np
 
 from conventions import atomic_path
 
-from ._validate import DetectorError, read_npz
+from ._validate import DetectorError, check_model_method, read_npz
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "ARRAY_KEYS", "save_model_file", "load_model_file"]
 
@@ -61,6 +61,7 @@ def load_model_file(path, method: str = "ahsl",
         )
     bad = f"model file {path} is not a wiregrasp {method} model"
     z = read_npz(path, bad)
+    check_model_method(z, path, method, FORMAT)
     missing = [k for k in (*ARRAY_KEYS, "metadata") if k not in z]
     if missing:
         raise DetectorError(f"{bad} (missing {', '.join(missing)}); retrain it")

@@ -36,7 +36,7 @@ import numpy as np
 
 from conventions import atomic_path
 
-from ._validate import DetectorError, as_gray_uint8, read_npz
+from ._validate import DetectorError, as_gray_uint8, check_model_method, read_npz
 from .band import BandFit, BandParams, band_evidence_vector, band_hypotheses
 from .core import Detection, bundled_model_path, with_patches
 from .line import line_endpoints, theta_lambda_from_line
@@ -549,6 +549,7 @@ def load_plus(path=None) -> AhslPlus:
                             "train --method ahsl-plus --data DIR --out MODEL` or pass an "
                             "existing --model")
     z = read_npz(path, bad)
+    check_model_method(z, path, PLUS_METHOD, PLUS_FORMAT)
     if "metadata" not in z:
         raise DetectorError(f"{bad} (no metadata); retrain it")
     try:

@@ -241,6 +241,10 @@ def test_bad_model_files_are_named(trained_method, tmp_path):
     with pytest.raises(detector.DetectorError,
                        match=f"is for method '{other.name}', not '{method}'"):
         load(other.save(tmp_path / "other.npz"))
+    with pytest.raises(detector.DetectorError,  # an ahsl-plus model: not its missing arrays
+                       match=f"is for method 'ahsl-plus', not '{method}': use it with "
+                             "--method ahsl-plus"):
+        load(detector.load_plus().save(tmp_path / "plus.npz"))
 
 
 def test_bad_ahsl_plus_model_files_say_what_they_are(trained, tmp_path):
@@ -267,5 +271,7 @@ def test_bad_ahsl_plus_model_files_say_what_they_are(trained, tmp_path):
     np.savez(foreign, a=np.arange(3))
     with pytest.raises(detector.DetectorError, match="foreign.npz .*no metadata"):
         load(foreign)
-    with pytest.raises(detector.DetectorError, match="other.npz .*format/method"):
+    # another method's model names that method and what to do (it said "format/method")
+    with pytest.raises(detector.DetectorError, match="other.npz is for method 'ahsl', not "
+                                                     "'ahsl-plus': use it with --method ahsl"):
         load(trained.save(tmp_path / "other.npz"))
