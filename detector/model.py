@@ -77,11 +77,8 @@ def load_model_file(path, method: str = "ahsl",
             f"model file {path} has format version {meta.get('format_version')!r}; this code "
             f"reads version {FORMAT_VERSION}: retrain it with `wiregrasp train`"
         )
-    if meta.get("method") != method:
-        raise DetectorError(
-            f"model file {path} is for method {meta.get('method')!r}, not {method!r}; pass "
-            f"--method {meta.get('method')} or a {method} model"
-        )
+    if meta.get("method") != method:  # (another method's model: check_model_method above)
+        raise DetectorError(f"{bad} (its metadata names no method); retrain it")
     params = meta.get("params")
     if not isinstance(params, dict) or any(k not in params for k in param_keys):
         raise DetectorError(f"{bad} (metadata params incomplete); retrain it")

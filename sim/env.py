@@ -289,10 +289,13 @@ class GroundWireGraspEnv(gym.Env):
                              "camera_s": t1 - t0, "labels_s": time.perf_counter() - t1}
         return obs, oracle
 
-    # ------------------------------------------------------------------ gym API
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def _check_open(self) -> None:
         if self._maker is None:
             raise RuntimeError("this env is closed; make a new one (gym.make(sim.ENV_ID))")
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._check_open()
         unknown = sorted(set(options or {}) - set(RESET_OPTIONS), key=str)
         if unknown:  # a misspelt option would silently give another episode
             raise ValueError(f"unknown reset option(s) {unknown}; the options are "
@@ -338,8 +341,7 @@ class GroundWireGraspEnv(gym.Env):
         return obs, info
 
     def step(self, action):
-        if self._maker is None:
-            raise RuntimeError("this env is closed; make a new one (gym.make(sim.ENV_ID))")
+        self._check_open()
         if self._cfg is None:
             raise RuntimeError("call reset() before step()")
         a = np.asarray(action, dtype=np.float64).reshape(-1)

@@ -88,34 +88,38 @@ def _write_json(path: str | None, payload: dict) -> None:
 
 
 # Where each command writes (checked before it runs, so that a wrong path costs no work):
-# options naming a file, and the commands whose --out is a folder.
-_FILE_OPTIONS = ("json", "gallery", "video")
-_FILE_OUT = {"train": ".npz", "self-mask": ".png"}  # --out names a file of this kind
+# options naming a file (with the ending its kind needs, if any), and the commands whose
+# --out names a file of a kind; every other --out is a folder.
+_FILE_OPTIONS = {"json": None, "gallery": ".png", "video": ".mp4"}
+_FILE_OUT = {"train": ".npz", "self-mask": ".png"}
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
     """UsageError when an output path names a folder where a file goes, or a file where a
     folder goes (or a folder inside a file)."""
-    files = [(f"--{k}", getattr(args, k, None)) for k in _FILE_OPTIONS]
+    files = [(f"--{k}", getattr(args, k, None), end) for k, end in _FILE_OPTIONS.items()]
     folders = []
     if getattr(args, "out", None) is not None:
-        (files if args.command in _FILE_OUT else folders).append(("--out", args.out))
-    for opt, value in files:
+        if args.command in _FILE_OUT:
+            files.append(("--out", args.out, _FILE_OUT[args.command]))
+        else:
+            folders.append(("--out", args.out, None))
+    for opt, value, _ in files:
         if value and Path(value).is_dir():
             raise UsageError(f"{opt} {value} is a folder; give the path of a file to write")
-    for opt, value in folders:
+    for opt, value, _ in folders:
         if value and Path(value).exists() and not Path(value).is_dir():
             raise UsageError(f"{opt} {value} is a file; give a folder (created if missing)")
-    for opt, value in files + folders:
+    for opt, value, _ in files + folders:
         if value:
             blocker = next((q for q in Path(value).absolute().parents
                             if q.exists() and not q.is_dir()), None)
             if blocker is not None:
                 raise UsageError(f"{opt} {value}: {blocker} is a file, not a folder; give "
                                  "another path")
-    kind = _FILE_OUT.get(args.command)
-    if kind and not str(args.out).lower().endswith(kind):
-        raise UsageError(f"--out {args.out}: give a path ending in {kind}")
+    for opt, value, end in files:
+        if value and end and not str(value).lower().endswith(end):
+            raise UsageError(f"{opt} {value}: give a path ending in {end}")
 
 
 def _workers(text: str) -> int:
@@ -191,8 +195,6 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    if args.gallery and not str(args.gallery).lower().endswith(".png"):
-        raise UsageError(f"--gallery {args.gallery}: give a path ending in .png")
     res = evaluate_dataset(args.method, args.data, args.model, args.limit,
                            progress=not args.quiet, gallery_png=args.gallery,
                            oracle_patches=args.oracle_patches)
@@ -262,8 +264,6 @@ def _features_spec(args: argparse.Namespace) -> SourceSpec:
 
 def cmd_grasp(args: argparse.Namespace) -> int:
     spec = _source_spec(args)
-    if args.video and not str(args.video).lower().endswith(".mp4"):
-        raise UsageError(f"--video {args.video}: give a path ending in .mp4")
     sets = ("A", "B") if args.set == "AB" else (args.set,)
     out = Path(args.out)
     _, _, summary = run_grasp(spec, args.episodes, args.seed, out, workers=args.workers,
