@@ -36,8 +36,11 @@ def is_correct(found: bool, theta_deg: float, lambda_px: float, label: Mapping) 
     )
 
 
-WIDTH_BINS_PX = (15.0, 20.0, 25.0)  # the sets' wires are 12 to 30 px wide at the centre row
-DEPTH_BINS_M = (0.15, 0.2, 0.25)  # ... 0.11 to 0.28 m away
+# the sets draw a wire 12 to 30 px wide (``target_width_px``); where its line crosses the
+# centre row, often off the image and nearer the camera along the slanted wire, about 6 % of
+# them are wider than 30 px
+WIDTH_BINS_PX = (15.0, 20.0, 25.0, 30.0)
+DEPTH_BINS_M = (0.15, 0.2, 0.25)  # the sets' wires are 0.11 to 0.28 m away
 OUTCOMES = ("correct", "miss", "wrong line", "false alarm")
 
 

@@ -82,12 +82,12 @@ def test_evaluate_breaks_the_accuracy_down_and_counts_patches():
     det = detector.Detection(True, 0.5, 1.0, patch_boxes=boxes, patch_positive=positive,
                              patch_counted=counted, patch_size=12)
     frames = [(det, {**wire, "wire_width_px": 13.0, "depth_m": 0.26}, mask),
-              (det, {**wire, "wire_width_px": 26.0, "depth_m": 0.12, "set": "B",
+              (det, {**wire, "wire_width_px": 31.0, "depth_m": 0.12, "set": "B",
                      "obstacle": "damper", "lambda_px": 9.0}, mask)]
     res = detector.evaluate(lambda d: d, frames)
     by = res["by"]
-    assert list(by["width"]) == ["< 15 px", ">= 25 px"]
-    assert by["width"]["< 15 px"]["accuracy"] == 1.0 and by["width"][">= 25 px"]["correct"] == 0
+    assert list(by["width"]) == ["< 15 px", ">= 30 px"]
+    assert by["width"]["< 15 px"]["accuracy"] == 1.0 and by["width"][">= 30 px"]["correct"] == 0
     assert list(by["depth"]) == ["< 0.15 m", ">= 0.25 m"]
     assert by["set"] == {"A": {"n": 1, "correct": 1, "accuracy": 1.0},
                          "B": {"n": 1, "correct": 0, "accuracy": 0.0}}
