@@ -27,7 +27,7 @@ from .campaign import run_campaign
 from .episodes import SourceSpec, run_grasp, summary_table
 from .errors import USER_ERRORS, UsageError
 from .evaluation import detect_images, evaluate_dataset, format_evaluation
-from .methods import DEFAULT_METHOD, METHODS, TRAINABLE
+from .methods import DEFAULT_METHOD, METHODS, PLUGIN_FORMS, TRAINABLE, is_plugin
 from .threads import one_thread_per_process
 from .training import train_method
 
@@ -79,6 +79,26 @@ def _nonneg(text: str) -> float:
     if not (value >= 0.0 and value < float("inf")):
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number, at least 0")
     return value
+
+
+def _method_type(allowed: tuple[str, ...]):
+    """``--method``: one of ``allowed``, or the user's own detector as FILE.py:NAME or
+    MODULE:NAME (loaded when the command runs: a bad plug-in is said then, in one line)."""
+    def parse(text: str) -> str:
+        if text in allowed or is_plugin(text):
+            return text
+        raise argparse.ArgumentTypeError(
+            f"unknown method {text!r}: choose one of {', '.join(allowed)}, or give your own "
+            f"detector as {PLUGIN_FORMS}")
+    return parse
+
+
+def _method_option(sp, allowed: tuple[str, ...], what: str) -> None:
+    sp.add_argument("--method", default=DEFAULT_METHOD, type=_method_type(allowed),
+                    metavar="METHOD",
+                    help=f"{what}: {', '.join(allowed)} (default {DEFAULT_METHOD}), or your "
+                         f"own detector as {PLUGIN_FORMS} (NAME: a detector, or a function "
+                         "that makes one, given --model when set)")
 
 
 def _write_json(path: str | None, payload: dict) -> None:
@@ -250,9 +270,10 @@ def _features_spec(args: argparse.Namespace) -> SourceSpec:
         if perturbed:
             raise UsageError("--noise-*, --dropout and --bias-* perturb the oracle's features: "
                              "use them with --features oracle")
-        if args.model is not None and args.method not in TRAINABLE:
-            raise UsageError(f"--model is for trained methods ({', '.join(TRAINABLE)}); "
-                             f"{args.method} has no model file")
+        if args.model is not None and args.method not in TRAINABLE and \
+                not is_plugin(args.method):
+            raise UsageError(f"--model is for trained methods ({', '.join(TRAINABLE)}) and "
+                             f"plug-ins; {args.method} has no model file")
         return SourceSpec("detector", args.method, args.model, latency_steps=args.latency_steps)
     if args.model is not None or args.method != DEFAULT_METHOD:
         raise UsageError("--method and --model choose the detector: use them with "
@@ -371,8 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="accuracy (docs/CONVENTIONS.md §1) of a method on a data set")
     e.add_argument("--data", required=True, metavar="DIR")
     e.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
-    e.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
-                   help=f"detection method (default {DEFAULT_METHOD})")
+    _method_option(e, METHODS, "detection method")
     e.add_argument("--limit", type=_positive_int, default=None, help="first N frames only")
     e.add_argument("--oracle-patches", action="store_true",
                    help="patch methods: label the grid patches from the wire mask (a perfect "
@@ -386,9 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("detect", help="detect the wire in images: one JSON line per image")
     d.add_argument("images", nargs="+", metavar="IMAGE")
     d.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
-    d.add_argument("--method", default=DEFAULT_METHOD,
-                   choices=[m for m in METHODS if m != "rangefinder"],
-                   help=f"vision method (default {DEFAULT_METHOD})")
+    _method_option(d, tuple(m for m in METHODS if m != "rangefinder"), "vision method")
     common(d)
     d.set_defaults(func=cmd_detect)
 
@@ -420,9 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--features", choices=["detector", "oracle"], default="detector",
                     help="detector: --method on every frame; oracle: the ground truth "
                          "(default detector)")
-    gr.add_argument("--method", default=DEFAULT_METHOD, choices=METHODS,
-                    help=f"detection method with --features detector (default "
-                         f"{DEFAULT_METHOD})")
+    _method_option(gr, METHODS, "detection method with --features detector")
     gr.add_argument("--model", metavar="MODEL",
                     help="model file of a trained method (default: the bundled one)")
     gr.add_argument("--set", choices=["A", "B", "AB"], default="AB",

@@ -3,11 +3,25 @@
 Vision methods take the camera image; ``rangefinder`` takes the gripper's range readings, which
 a data set records with every frame.  :func:`frame_inputs` gives each method its input from a
 data set, so ``evaluate`` and ``reproduce`` treat all methods alike.
+
+A user's own detector comes in as a *plug-in*, ``FILE.py:NAME`` or ``MODULE:NAME`` wherever a
+method name goes (:func:`load_plugin`): ``NAME`` is a detector (an object with
+``detect(image)``) or a function that makes one (called with the ``--model`` path when one is
+given).  Its answers are read as a :class:`detector.Detection`, or as anything with ``found``,
+``theta_deg`` and ``lambda_px`` (attributes or keys), so ``evaluate``, ``detect`` and
+``grasp`` treat it as they treat the bundled methods.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import hashlib
+import importlib
+import importlib.util
+import math
+import os
+import sys
+from collections.abc import Iterator, Mapping
+from pathlib import Path
 
 import numpy as np
 
@@ -19,7 +33,7 @@ from sim.scene import camera_fovy_deg, rangefinder_geometry
 
 __all__ = ["METHODS", "TRAINABLE", "PATCH_METHODS", "DEFAULT_METHOD", "MethodError",
            "make_detector", "frame_inputs", "range_readings", "make_loop_detector",
-           "loop_rangefinder"]
+           "loop_rangefinder", "is_plugin", "load_plugin", "PluginDetector", "PLUGIN_FORMS"]
 
 METHODS = ("ahsl-plus", "ahsl", "hough", "hog-svm", "lbp-fcm", "rangefinder")
 TRAINABLE = ("ahsl-plus", "ahsl", "hog-svm")
@@ -28,22 +42,33 @@ PATCH_METHODS = ("ahsl-plus", "ahsl", "hog-svm")
 #: The project's best detector: the default of detect, evaluate, train, grasp and the demo.
 DEFAULT_METHOD = "ahsl-plus"
 LOOP_MIN_PATCHES = 12
+#: How a user's own detector is named where a method goes (see :func:`load_plugin`).
+PLUGIN_FORMS = "FILE.py:NAME or MODULE:NAME"
 
 
 class MethodError(ValueError):
     """An unknown method, or a method that cannot run on what it was given."""
 
 
+def is_plugin(method: str) -> bool:
+    """Whether ``method`` names a user's detector (``FILE.py:NAME`` or ``MODULE:NAME``)."""
+    return ":" in method
+
+
 def _check(method: str) -> str:
-    if method not in METHODS:
-        raise MethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if method not in METHODS and not is_plugin(method):
+        raise MethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}, "
+                          f"or give your own detector as {PLUGIN_FORMS}")
     return method
 
 
 def make_detector(method: str, model: str | None = None, dataset=None):
     """The detector of ``method``; ``model`` for trained methods (None: the bundled one);
-    ``dataset`` for the rangefinder (its manifest holds the beam geometry and intrinsics)."""
+    ``dataset`` for the rangefinder (its manifest holds the beam geometry and intrinsics);
+    a plug-in (:func:`load_plugin`) gets ``model`` when it is a function."""
     _check(method)
+    if is_plugin(method):
+        return load_plugin(method, model)
     if method == "ahsl":
         return detector.load(model)
     if method == "ahsl-plus":
@@ -81,7 +106,9 @@ def make_loop_detector(method: str, model: str | None = None):
     chooses for the still frames' wires (12 to 37 px wide) does not suit a near wire 60 px and
     wider (with it, 1 of 10 episodes that AHSL failed grasped, against 7 with one stride).
     """
-    if _check(method) in ("ahsl", "hog-svm"):
+    if is_plugin(_check(method)):
+        return load_plugin(method, model)
+    if method in ("ahsl", "hog-svm"):
         det = make_detector(method, model).with_params(
             centre_pairs=True, min_positives=LOOP_MIN_PATCHES, min_inliers=LOOP_MIN_PATCHES)
         if method == "ahsl":
@@ -128,3 +155,118 @@ def frame_inputs(method: str, ds, n: int | None = None, *, masks: bool = False
         row = ds.rows[i]
         data = range_readings(row, names) if names is not None else ds.image(i)
         yield (data, row, ds.mask(i)) if masks else (data, row)
+
+
+# ----------------------------------------------------------------------------- plug-ins
+class PluginDetector:
+    """A user's detector (``impl``, with ``detect(image)``) behind the methods' face: its
+    answers as :class:`detector.Detection`, anything else refused in words.  ``name`` is the
+    plug-in as given; it pickles as its name and model, so a worker or a detector process
+    loads it again (:func:`load_plugin`) rather than copying it."""
+
+    def __init__(self, spec: str, model: str | None, impl):
+        self.name = spec
+        self.model = model
+        self.impl = impl
+
+    def __reduce__(self):
+        return load_plugin, (self.name, self.model)
+
+    def detect(self, image, **_options) -> detector.Detection:
+        """``impl.detect(image)`` as a Detection; a plug-in's own options are its business
+        (the robot's self mask is :func:`detector.robot.robot_mask` for one that wants it)."""
+        try:
+            d = self.impl.detect(image)
+        except Exception as exc:  # the user's code: said in one line, with where it came from
+            raise MethodError(f"plug-in {self.name}: detect raised {type(exc).__name__}: "
+                              f"{exc} (call it from Python for the traceback)") from None
+        return self._as_detection(d)
+
+    def _as_detection(self, d) -> detector.Detection:
+        if isinstance(d, detector.Detection):
+            return d
+        get = d.get if isinstance(d, Mapping) else (lambda k: getattr(d, k, None))
+        found, theta, lam = get("found"), get("theta_deg"), get("lambda_px")
+        if found is None or (found and (theta is None or lam is None)):
+            raise MethodError(
+                f"plug-in {self.name}: detect returned {type(d).__name__}; it must return a "
+                "detector.Detection, or something with found, theta_deg and lambda_px")
+        if not found:
+            return detector.Detection(False)
+        try:
+            theta, lam = float(theta), float(lam)
+        except (TypeError, ValueError):
+            theta = lam = math.nan
+        if not (math.isfinite(theta) and math.isfinite(lam) and -90.0 < theta < 90.0):
+            raise MethodError(f"plug-in {self.name}: detect found a line with theta_deg "
+                              f"{get('theta_deg')!r} and lambda_px {get('lambda_px')!r}; a "
+                              "line has a finite theta_deg in (-90, 90) and a finite lambda_px "
+                              "(docs/CONVENTIONS.md §1)")
+        return detector.Detection(True, theta, lam)
+
+
+def _import_target(target: str):
+    """The module of a plug-in: a file ``*.py`` (loaded once per process) or a module name,
+    importable from the working folder too (it goes first on ``sys.path``, as ``python -m``
+    puts it; worker processes inherit the path)."""
+    if not target.endswith(".py"):
+        here = os.getcwd()
+        if here not in sys.path and "" not in sys.path:
+            sys.path.insert(0, here)
+        return importlib.import_module(target)
+    path = Path(target).resolve()
+    if not path.is_file():
+        raise MethodError(f"plug-in file {target} does not exist")
+    name = "wiregrasp_plugin_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+def load_plugin(spec: str, model: str | None = None) -> PluginDetector:
+    """The user's detector named ``spec`` (``FILE.py:NAME`` or ``MODULE:NAME``, a module in the
+    working folder or on ``PYTHONPATH``).  ``NAME`` is a detector, or a function that makes
+    one: called with ``model`` when it is given, else with no argument.  Every failure,
+    the user's own code's included, is a :class:`MethodError` that says what to do."""
+    target, _, attr = spec.rpartition(":")
+    if not target or not attr.isidentifier():
+        raise MethodError(f"plug-in {spec!r}: give your detector as {PLUGIN_FORMS}, NAME "
+                          "being a detector or a function that makes one")
+    try:
+        module = _import_target(target)
+    except MethodError:
+        raise
+    except Exception as exc:
+        hint = (" (is it in the working folder or on PYTHONPATH?)"
+                if isinstance(exc, ModuleNotFoundError) else "")
+        raise MethodError(f"plug-in {spec}: importing {target} failed: "
+                          f"{type(exc).__name__}: {exc}{hint}") from None
+    if not hasattr(module, attr):
+        raise MethodError(f"plug-in {spec}: {target} defines no {attr}")
+    obj = getattr(module, attr)
+    if callable(getattr(obj, "detect", None)):
+        if model is not None:
+            raise MethodError(f"plug-in {spec}: {attr} is a detector already; --model goes "
+                              "to a function that makes one")
+        return PluginDetector(spec, model, obj)
+    if not callable(obj):
+        raise MethodError(f"plug-in {spec}: {attr} is a {type(obj).__name__}, neither a "
+                          "detector (an object with detect(image)) nor a function that makes "
+                          "one")
+    try:
+        made = obj(model) if model is not None else obj()
+    except Exception as exc:
+        raise MethodError(f"plug-in {spec}: {attr}({'' if model is None else repr(model)}) "
+                          f"raised {type(exc).__name__}: {exc}") from None
+    if not callable(getattr(made, "detect", None)):
+        raise MethodError(f"plug-in {spec}: {attr}() gave a {type(made).__name__}, which has "
+                          "no detect(image)")
+    return PluginDetector(spec, model, made)

@@ -1,0 +1,141 @@
+"""A user's own detector as a plug-in (FILE.py:NAME or MODULE:NAME): scored, run and refused
+as the bundled methods are."""
+
+import json
+import pickle
+import textwrap
+
+import pytest
+
+from controller.app.episodes import SourceSpec, run_grasp
+from controller.app.evaluation import evaluate_dataset
+from controller.app.methods import MethodError, PluginDetector, load_plugin
+from sim.dataset import open_dataset
+from sim.generate import generate
+
+PLUGIN = textwrap.dedent('''
+    import detector
+
+    def make(model=None):
+        """The bundled ahsl-plus, as a user would wrap a detector of their own."""
+        return detector.load_plus(model)
+
+    class Upright:
+        """Always a vertical line through the image centre, as a plain mapping."""
+        def detect(self, image):
+            return {"found": True, "theta_deg": 0.0, "lambda_px": 0.0}
+
+    upright = Upright()
+
+    class Nothing:
+        def detect(self, image):
+            return type("Answer", (), {"found": False, "theta_deg": None, "lambda_px": None})()
+
+    nothing = Nothing()
+''')
+
+BAD = textwrap.dedent('''
+    weights = 3
+
+    def broken():
+        raise RuntimeError("no weights here")
+
+    class Steep:
+        def detect(self, image):
+            return {"found": True, "theta_deg": 95.0, "lambda_px": 0.0}
+
+    class Silent:
+        def detect(self, image):
+            return None
+
+    class Crashes:
+        def detect(self, image):
+            return 1 / 0
+
+    steep, silent, crashes = Steep(), Silent(), Crashes()
+''')
+
+
+@pytest.fixture(scope="module")
+def plugins(tmp_path_factory):
+    root = tmp_path_factory.mktemp("plugins")
+    (root / "mydet.py").write_text(PLUGIN)
+    (root / "baddet.py").write_text(BAD)
+    (root / "syntax.py").write_text("def (\n")
+    generate("A", 16, 777, root / "A", workers=1, progress=False)
+    return root
+
+
+def test_a_plugin_scores_as_the_detector_it_wraps(plugins):
+    ds = plugins / "A"
+    mine = evaluate_dataset(f"{plugins / 'mydet.py'}:make", ds, progress=False)
+    bundled = evaluate_dataset("ahsl-plus", ds, progress=False)
+    assert mine["method"] == f"{plugins / 'mydet.py'}:make"
+    assert mine["correct"] == bundled["correct"] and mine["correct"] >= 12
+    assert [f["outcome"] for f in mine["frames"]] == [f["outcome"] for f in bundled["frames"]]
+    assert mine["patches"] == bundled["patches"]  # a Detection keeps its patch decisions
+
+
+def test_a_plugins_plain_answers_are_read_as_lines(plugins):
+    ds = open_dataset(plugins / "A")
+    rows = ds.rows
+    upright = evaluate_dataset(f"{plugins / 'mydet.py'}:upright", ds.root, progress=False)
+    # right exactly on the wire frames whose line is within the tolerances of θ = 0, λ = 0
+    expect = sum(int(r["has_wire"]) and abs(float(r["theta_deg"])) <= 3.0
+                 and abs(float(r["lambda_px"])) <= 5.0 for r in rows)
+    assert upright["correct"] == expect
+    assert upright["false_alarms"] == sum(not int(r["has_wire"]) for r in rows)
+    nothing = evaluate_dataset(f"{plugins / 'mydet.py'}:nothing", ds.root, progress=False)
+    assert nothing["correct"] == sum(not int(r["has_wire"]) for r in rows)
+    assert nothing["misses"] == sum(int(r["has_wire"]) for r in rows)
+
+
+def test_a_module_plugin_from_the_working_folder(cli, plugins):
+    image = plugins / "A" / "images" / "000000.png"
+    r = cli("detect", "--method", "mydet:upright", image, cwd=plugins)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout) == {"image": str(image), "found": True, "theta_deg": 0.0,
+                                    "lambda_px": 0.0}
+
+
+def test_a_plugin_pickles_as_its_name_and_loads_again(plugins):
+    det = load_plugin(f"{plugins / 'mydet.py'}:upright")
+    again = pickle.loads(pickle.dumps(det))
+    assert isinstance(again, PluginDetector) and again.name == det.name
+    assert again.detect(None).found
+    with pytest.raises(MethodError, match="detector already"):
+        load_plugin(f"{plugins / 'mydet.py'}:upright", "m.npz")
+
+
+@pytest.mark.slow
+def test_a_plugin_plays_in_worker_processes_as_the_bundled_method(plugins, tmp_path):
+    spec = SourceSpec("detector", f"{plugins / 'mydet.py'}:make")
+    mine, _, summary = run_grasp(spec, 2, 40, tmp_path / "mine", workers=2, progress=False)
+    bundled, _, _ = run_grasp(SourceSpec("detector", "ahsl-plus"), 2, 40, tmp_path / "b",
+                              workers=2, progress=False)
+    keys = ("seed", "success", "reason", "time_to_grasp_s", "final_theta_deg", "final_lambda_px")
+    assert [{k: r[k] for k in keys} for r in mine] == [{k: r[k] for k in keys} for r in bundled]
+    assert summary["source"]["method"] == spec.method
+
+
+@pytest.mark.parametrize("method, needle", [
+    ("missing.py:make", "missing.py does not exist"),
+    ("baddet.py:absent", "defines no absent"),
+    ("baddet.py:weights", "neither a detector"),
+    ("baddet.py:broken", "broken() raised RuntimeError: no weights here"),
+    ("baddet.py:steep", "theta_deg in (-90, 90)"),
+    ("baddet.py:silent", "it must return a detector.Detection"),
+    ("baddet.py:crashes", "detect raised ZeroDivisionError"),
+    ("syntax.py:make", "importing syntax.py failed: SyntaxError"),
+    ("nosuchmodule:make", "No module named 'nosuchmodule'"),
+    ("baddet.py:", "FILE.py:NAME or MODULE:NAME"),
+    ("sift", "unknown method 'sift'"),
+])
+def test_a_bad_plugin_is_one_line_and_exit_2(refusal, plugins, monkeypatch, method, needle):
+    monkeypatch.chdir(plugins)
+    p = refusal("evaluate", "--data", plugins / "A", "--limit", "2", "--method", method,
+                "--quiet")
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], p.stderr
+    assert "Traceback" not in p.stderr
