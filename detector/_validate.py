@@ -127,10 +127,16 @@ def as_gray_uint8(image, *, name: str = "image", min_side: int = 1) -> np.ndarra
     if img.ndim == 3:
         code = cv2.COLOR_RGB2GRAY if img.shape[2] == 3 else cv2.COLOR_RGBA2GRAY
         img = cv2.cvtColor(np.ascontiguousarray(img), code)
-    h, w = img.shape
+    check_min_side(img, min_side, name)
+    return np.ascontiguousarray(img)
+
+
+def check_min_side(image: np.ndarray, min_side: int, name: str = "image") -> None:
+    """DetectorError unless ``image`` (H, W[, C]) is at least ``min_side`` pixels high and
+    wide (one patch)."""
+    h, w = image.shape[:2]
     if h < min_side or w < min_side:
         raise DetectorError(
             f"{name} is {h}x{w} pixels, smaller than the {min_side}x{min_side} minimum "
             "(one patch); pass a larger image or use a smaller patch size m"
         )
-    return np.ascontiguousarray(img)

@@ -36,7 +36,7 @@ import numpy as np
 
 from conventions import atomic_path
 
-from ._validate import DetectorError, as_gray_uint8, check_model_method, read_npz
+from ._validate import DetectorError, as_gray_uint8, check_min_side, check_model_method, read_npz
 from .band import BandFit, BandParams, band_evidence_vector, band_hypotheses
 from .core import Detection, bundled_model_path, with_patches
 from .line import line_endpoints, theta_lambda_from_line
@@ -600,5 +600,6 @@ def _as_image(image) -> np.ndarray:
     """A C-contiguous (H, W, 3) uint8 RGB or (H, W) uint8 grey image (validated)."""
     if isinstance(image, np.ndarray) and image.dtype == np.uint8 and image.ndim == 3 \
             and image.shape[2] in (3, 4):
+        check_min_side(image, M)
         return np.ascontiguousarray(image[..., :3])
-    return as_gray_uint8(image, min_side=12)
+    return as_gray_uint8(image, min_side=M)

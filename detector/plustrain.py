@@ -38,7 +38,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.neural_network import MLPClassifier
 from sklearn.preprocessing import StandardScaler
 
-from ._validate import DetectorError, as_gray_uint8
+from ._validate import DetectorError, as_gray_uint8, check_min_side
 from .band import BandParams, band_hypotheses
 from .line import theta_lambda_from_line
 from .patches import points_on_mask
@@ -89,6 +89,7 @@ def prepare_frames(samples: Iterable, ignore=None):
         img = np.asarray(image)
         if img.dtype != np.uint8 or not (img.ndim == 3 and img.shape[2] == 3):
             img = as_gray_uint8(img, name=f"sample {k} image", min_side=M)
+        check_min_side(img, M, f"sample {k} image")
         h, w = img.shape[:2]
         if ignore is not None and np.asarray(ignore).shape != (h, w):
             raise DetectorError(f"ignore mask {np.asarray(ignore).shape} is not the frames' "

@@ -93,8 +93,11 @@ def test_bad_images(vision_detector, bad, words):
     assert isinstance(exc.value, ValueError)
 
 
-def test_an_image_smaller_than_a_patch(vision_detector, request):
-    tiny = np.zeros((8, 8), np.uint8)
+@pytest.mark.parametrize("shape", [(8, 8), (10, 10, 3), (30, 10, 3), (10, 30, 4)])
+def test_an_image_smaller_than_a_patch(vision_detector, request, shape):
+    # grey and colour alike (ahsl-plus reads colour frames as they come: a 10 x 10 RGB frame
+    # once reached its feature maps and failed there)
+    tiny = np.zeros(shape, np.uint8)
     if _method(request) == "hough":  # no patches: nothing to refuse, and nothing found
         assert not vision_detector.detect(tiny).found
     else:
