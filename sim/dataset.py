@@ -97,6 +97,11 @@ class Dataset:
         img = cv2.imread(str(path), flag) if path.is_file() else None
         if img is None:
             raise DatasetError(f"{path} is missing or not a readable PNG; regenerate the set")
+        size = self.manifest.get("image_size") or {}
+        want = (size.get("height"), size.get("width"))
+        if None not in want and img.shape[:2] != want:
+            raise DatasetError(f"{path} is {img.shape[0]}x{img.shape[1]} pixels, not the "
+                               f"set's {want[0]}x{want[1]} (manifest.json); regenerate the set")
         return img[..., ::-1].copy() if colour else img
 
     def image(self, i: int) -> np.ndarray:

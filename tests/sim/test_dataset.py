@@ -7,7 +7,7 @@ import pytest
 
 import sim.generate as gen
 from conventions import Intrinsics
-from sim.dataset import DatasetError, open_dataset, patch_labels, training_patches
+from sim.dataset import DatasetError, open_dataset, patch_labels, training_patches, write_png
 from sim.generate import generate
 
 N = 6
@@ -123,6 +123,14 @@ def test_corrupt_data_sets_are_reported(reference, tmp_path):
     ds = open_dataset(bad)
     with pytest.raises(DatasetError, match="000002.png"):
         ds.image(2)
+    # a frame or mask of another size (cropped, or from another camera) would be scored
+    # against labels and a mask that are not its own
+    write_png(bad / "images" / "000001.png", ds.image(0)[:100])
+    write_png(bad / "masks" / "000003.png", ds.mask(0)[:, :200])
+    with pytest.raises(DatasetError, match=r"000001.png is 100x320 pixels, not the set's 240x320"):
+        ds.image(1)
+    with pytest.raises(DatasetError, match=r"000003.png is 240x200 pixels"):
+        ds.mask(3)
 
 
 def test_training_patches_follow_the_mask(reference):
