@@ -183,8 +183,6 @@ class PluginDetector:
         return self._as_detection(d)
 
     def _as_detection(self, d) -> detector.Detection:
-        if isinstance(d, detector.Detection):
-            return d
         get = d.get if isinstance(d, Mapping) else (lambda k: getattr(d, k, None))
         found, theta, lam = get("found"), get("theta_deg"), get("lambda_px")
         if found is None or (found and (theta is None or lam is None)):
@@ -192,7 +190,7 @@ class PluginDetector:
                 f"plug-in {self.name}: detect returned {type(d).__name__}; it must return a "
                 "detector.Detection, or something with found, theta_deg and lambda_px")
         if not found:
-            return detector.Detection(False)
+            return d if isinstance(d, detector.Detection) else detector.Detection(False)
         try:
             theta, lam = float(theta), float(lam)
         except (TypeError, ValueError):
@@ -202,7 +200,8 @@ class PluginDetector:
                               f"{get('theta_deg')!r} and lambda_px {get('lambda_px')!r}; a "
                               "line has a finite theta_deg in (-90, 90) and a finite lambda_px "
                               "(docs/CONVENTIONS.md §1)")
-        return detector.Detection(True, theta, lam)
+        # a Detection keeps its patch decisions and drawing (the gallery, the patch figures)
+        return d if isinstance(d, detector.Detection) else detector.Detection(True, theta, lam)
 
 
 def _import_target(target: str):

@@ -35,6 +35,8 @@ PLUGIN = textwrap.dedent('''
 ''')
 
 BAD = textwrap.dedent('''
+    import detector
+
     weights = 3
 
     def broken():
@@ -52,7 +54,11 @@ BAD = textwrap.dedent('''
         def detect(self, image):
             return 1 / 0
 
-    steep, silent, crashes = Steep(), Silent(), Crashes()
+    class Lost:
+        def detect(self, image):
+            return detector.Detection(True, float("nan"), 3.0)
+
+    steep, silent, crashes, lost = Steep(), Silent(), Crashes(), Lost()
 ''')
 
 
@@ -124,6 +130,7 @@ def test_a_plugin_plays_in_worker_processes_as_the_bundled_method(plugins, tmp_p
     ("baddet.py:weights", "neither a detector"),
     ("baddet.py:broken", "broken() raised RuntimeError: no weights here"),
     ("baddet.py:steep", "theta_deg in (-90, 90)"),
+    ("baddet.py:lost", "theta_deg nan"),
     ("baddet.py:silent", "it must return a detector.Detection"),
     ("baddet.py:crashes", "detect raised ZeroDivisionError"),
     ("syntax.py:make", "importing syntax.py failed: SyntaxError"),
