@@ -34,8 +34,8 @@ from sim.dataset import open_dataset
 from sim.generate import generate
 
 from ..loop import LATENCY_STEPS
-from .episodes import SourceSpec, episode_tasks, run_tasks, summarise, write_csv
-from .methods import METHODS, frame_inputs, make_detector
+from .episodes import SourceSpec, episode_tasks, run_tasks, summarise, validate_spec, write_csv
+from .methods import METHODS, frame_inputs, is_plugin, make_detector
 
 __all__ = ["run_campaign", "tolerance_specs", "noise_threshold", "CAMPAIGN_SOURCES"]
 
@@ -80,14 +80,14 @@ def noise_threshold(levels: list[float], rates: list[float], bar: float = SUCCES
 
 
 def _still_accuracy(out: Path, frames: int, seed: int, workers: int, progress: bool,
-                    ray_address: str | None) -> dict:
+                    ray_address: str | None, methods: tuple[str, ...] = METHODS) -> dict:
     acc: dict = {}
     for k, s in enumerate(("A", "B")):
         root = out / "data" / f"still_{s}"
         generate(s, frames, seed + 7919 * (k + 1), root, workers=workers, progress=progress,
                  ray_address=ray_address)
         ds = open_dataset(root)
-        for m in METHODS:
+        for m in methods:
             det = make_detector(m, None, ds)
             res = detector.evaluate(det.detect, frame_inputs(m, ds), method=m)
             acc.setdefault(m, {})[s] = {"accuracy": res["accuracy"], "n": res["n"],
@@ -149,7 +149,7 @@ def write_report(out: Path, res: dict) -> Path:
         "| failures |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for name in (n for n in CAMPAIGN_SOURCES if n in res["methods"]):
+    for name in res["methods"]:
         m = res["methods"][name]
         still = res["still"].get(name, {})
         sa = f"{still['A']['accuracy']:.3f}" if "A" in still else "(truth)"
@@ -177,17 +177,25 @@ def write_report(out: Path, res: dict) -> Path:
 def run_campaign(out: str | Path, *, episodes: int = 100, seed: int = 5000, workers: int = 1,
                  quick: bool = False, progress: bool = True, ray_address: str | None = None,
                  sources: tuple[str, ...] = CAMPAIGN_SOURCES, tolerance_episodes: int | None = None,
-                 still_frames: int | None = None, tolerance: bool = True) -> dict:
+                 still_frames: int | None = None, tolerance: bool = True,
+                 plugins: tuple[str, ...] = ()) -> dict:
     """Run the campaign and write campaign.md, campaign.csv, campaign.json, tolerance.png
-    (``sources`` and ``tolerance`` select parts of it)."""
+    (``sources`` and ``tolerance`` select parts of it; ``plugins``, users' own detectors
+    (``FILE.py:NAME`` or ``MODULE:NAME``), are played and scored after them, as the methods
+    are)."""
     out = Path(out)
+    sources = tuple(sources) + tuple(p for p in plugins if p not in sources)
+    for name in sources:  # a plug-in that cannot load is said before any work
+        if is_plugin(name):
+            validate_spec(source_spec(name))
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     if quick:
         episodes = min(episodes, 2)
     n_tol = tolerance_episodes or (2 if quick else max(2, min(episodes, 40)))
     frames = still_frames or (12 if quick else 200)
-    still = _still_accuracy(out, frames, seed, workers, progress, ray_address)
+    still = _still_accuracy(out, frames, seed, workers, progress, ray_address,
+                            tuple(n for n in sources if n != "oracle"))
     tasks, keys = [], []
     for name in sources:
         for t in episode_tasks(episodes, seed, source_spec(name)):

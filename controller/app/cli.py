@@ -87,6 +87,10 @@ def _method_type(allowed: tuple[str, ...]):
     def parse(text: str) -> str:
         if text in allowed or is_plugin(text):
             return text
+        if not allowed:  # the campaign: its methods are played already
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: the campaign plays every method already; --method adds your own "
+                f"detector, as {PLUGIN_FORMS}")
         raise argparse.ArgumentTypeError(
             f"unknown method {text!r}: choose one of {', '.join(allowed)}, or give your own "
             f"detector as {PLUGIN_FORMS}")
@@ -300,7 +304,8 @@ def cmd_grasp(args: argparse.Namespace) -> int:
 def cmd_campaign(args: argparse.Namespace) -> int:
     res = run_campaign(args.out, episodes=args.episodes, seed=args.seed, workers=args.workers,
                        quick=args.quick, progress=not args.quiet, ray_address=args.ray,
-                       tolerance_episodes=args.tolerance_episodes)
+                       tolerance_episodes=args.tolerance_episodes,
+                       plugins=tuple(args.method or ()))
     print((Path(args.out) / "campaign.md").read_text())
     print(f"campaign: wrote campaign.md, campaign.csv, campaign.json and tolerance.png to "
           f"{args.out} in {res['wall_s'] / 60:.1f} min")
@@ -484,6 +489,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="worker processes, each with its own renderer (default 1)")
     c.add_argument("--quick", action="store_true",
                    help="2 episodes per method, a few tolerance levels, 12 still frames a set")
+    c.add_argument("--method", action="append", type=_method_type(()), metavar="PLUGIN",
+                   help=f"also play and score your own detector ({PLUGIN_FORMS}; NAME: a "
+                        "detector or a function that makes one); repeatable")
     _ray_option(c)
     common(c)
     c.set_defaults(func=cmd_campaign)

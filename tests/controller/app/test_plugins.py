@@ -7,6 +7,7 @@ import textwrap
 
 import pytest
 
+from controller.app.campaign import run_campaign
 from controller.app.episodes import SourceSpec, run_grasp
 from controller.app.evaluation import evaluate_dataset
 from controller.app.methods import MethodError, PluginDetector, load_plugin
@@ -122,6 +123,26 @@ def test_a_plugin_plays_in_worker_processes_as_the_bundled_method(plugins, tmp_p
     keys = ("seed", "success", "reason", "time_to_grasp_s", "final_theta_deg", "final_lambda_px")
     assert [{k: r[k] for k in keys} for r in mine] == [{k: r[k] for k in keys} for r in bundled]
     assert summary["source"]["method"] == spec.method
+
+
+@pytest.mark.slow
+def test_a_plugin_has_its_row_in_the_campaign(plugins, tmp_path):
+    mine = f"{plugins / 'mydet.py'}:make"
+    res = run_campaign(tmp_path / "c", episodes=1, sources=("oracle",), plugins=(mine,),
+                       tolerance=False, still_frames=6, progress=False)
+    assert list(res["methods"]) == ["oracle", mine]
+    assert res["methods"][mine]["episodes"] == 1
+    assert set(res["still"][mine]) == {"A", "B"} and res["still"][mine]["A"]["n"] == 6
+    report = (tmp_path / "c" / "campaign.md").read_text()
+    assert f"| {mine} | {res['still'][mine]['A']['accuracy']:.3f} |" in report
+
+
+def test_the_campaign_takes_plugins_only(refusal, tmp_path):
+    p = refusal("campaign", "--out", tmp_path / "c", "--method", "hough")
+    assert p.returncode == 2 and "plays every method already" in p.stderr
+    p = refusal("campaign", "--out", tmp_path / "c", "--method", "nowhere.py:make", "--quick")
+    assert p.returncode == 2 and "nowhere.py does not exist" in p.stderr
+    assert not (tmp_path / "c").exists()  # said before any work
 
 
 @pytest.mark.parametrize("method, needle", [
