@@ -29,6 +29,7 @@ from sim.generate import generate
 
 from ..loop import run_episode
 from .episodes import EpisodeRunner, SourceSpec, episode_row, episode_tasks
+from .methods import load_plugin
 
 __all__ = ["run", "bench_sim", "bench_detector", "bench_loop", "render_frames", "STAGES"]
 
@@ -154,13 +155,16 @@ def bench_sim(frames: int, seed: int, quiet: bool) -> dict:
     return res
 
 
-def bench_detector(frames: int, seed: int, model: str | None) -> dict:
+def bench_detector(frames: int, seed: int, model: str | None,
+                   plugins: tuple[str, ...] = ()) -> dict:
     """The paper's AHSL (``model``, default the bundled one) against its reference and Hough,
-    and the bundled ahsl-plus beside them, on the same rendered frames."""
+    and the bundled ahsl-plus and any ``plugins`` (users' own detectors) beside them, on the
+    same rendered frames."""
     det = detector.load(model)
+    others = {"ahsl-plus (bundled, colour frames)": detector.load_plus()}
+    others.update((p, load_plugin(p)) for p in plugins)  # loaded before the frames render
     imgs = [img for img, _, _ in render_frames(max(1, frames // 2), seed)]
-    return detector.run_bench(imgs, det, rng=seed,
-                              others={"ahsl-plus (bundled, colour frames)": detector.load_plus()})
+    return detector.run_bench(imgs, det, rng=seed, others=others)
 
 
 def bench_loop(episodes: int, seed: int, sources: tuple[str, ...] | None = None) -> dict:
@@ -215,7 +219,7 @@ def bench_loop(episodes: int, seed: int, sources: tuple[str, ...] | None = None)
 
 
 def run(only: str = "all", frames: int = 40, seed: int = 2024, model: str | None = None,
-        progress: bool = True) -> dict:
+        progress: bool = True, plugins: tuple[str, ...] = ()) -> dict:
     """Measure the figures ``only`` asks for (all, sim, detector, loop), print them and return
     them."""
     figures: dict = {}
@@ -229,7 +233,7 @@ def run(only: str = "all", frames: int = 40, seed: int = 2024, model: str | None
         per = r["generate_ms_per_frame_workers_1"]
         print("  per frame (1 worker): " + ", ".join(f"{k} {v:.1f} ms" for k, v in per.items()))
     if only in ("all", "detector"):
-        r = bench_detector(frames, seed, model)
+        r = bench_detector(frames, seed, model, plugins)
         figures["detector"] = r
         print(r.get("table", ""))
     if only in ("all", "loop"):

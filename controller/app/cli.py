@@ -87,13 +87,20 @@ def _method_type(allowed: tuple[str, ...]):
     def parse(text: str) -> str:
         if text in allowed or is_plugin(text):
             return text
-        if not allowed:  # the campaign: its methods are played already
-            raise argparse.ArgumentTypeError(
-                f"{text!r}: the campaign plays every method already; --method adds your own "
-                f"detector, as {PLUGIN_FORMS}")
         raise argparse.ArgumentTypeError(
             f"unknown method {text!r}: choose one of {', '.join(allowed)}, or give your own "
             f"detector as {PLUGIN_FORMS}")
+    return parse
+
+
+def _plugin_type(has: str):
+    """``--method`` of a command that runs every built-in method already (``has`` says which):
+    the user's own detector only."""
+    def parse(text: str) -> str:
+        if is_plugin(text):
+            return text
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: {has} already; --method adds your own detector, as {PLUGIN_FORMS}")
     return parse
 
 
@@ -239,7 +246,11 @@ def cmd_detect(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    figures = bench.run(args.only, args.frames, args.seed, args.model, progress=not args.quiet)
+    if args.method and args.only not in ("all", "detector"):
+        raise UsageError("--method adds your own detector to the detector bench: use it with "
+                         "--only detector (or all)")
+    figures = bench.run(args.only, args.frames, args.seed, args.model, progress=not args.quiet,
+                        plugins=tuple(args.method or ()))
     _write_json(args.json, figures)
     return 0
 
@@ -422,6 +433,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frames per measurement (default 40; the loop plays frames / 20 "
                         "episodes per feature source)")
     b.add_argument("--model", metavar="MODEL", help="model file (default: the bundled one)")
+    b.add_argument("--method", action="append", metavar="PLUGIN",
+                   type=_plugin_type("the detector bench times ahsl-plus, AHSL and Hough"),
+                   help=f"also time your own detector on the same frames ({PLUGIN_FORMS}); "
+                        "repeatable")
     b.add_argument("--seed", type=_seed, default=2024, help="seed of the rendered frames")
     common(b)
     b.set_defaults(func=cmd_bench)
@@ -489,7 +504,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="worker processes, each with its own renderer (default 1)")
     c.add_argument("--quick", action="store_true",
                    help="2 episodes per method, a few tolerance levels, 12 still frames a set")
-    c.add_argument("--method", action="append", type=_method_type(()), metavar="PLUGIN",
+    c.add_argument("--method", action="append", metavar="PLUGIN",
+                   type=_plugin_type("the campaign plays every method"),
                    help=f"also play and score your own detector ({PLUGIN_FORMS}; NAME: a "
                         "detector or a function that makes one); repeatable")
     _ray_option(c)

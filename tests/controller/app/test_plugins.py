@@ -7,6 +7,7 @@ import textwrap
 
 import pytest
 
+from controller.app.bench import bench_detector
 from controller.app.campaign import run_campaign
 from controller.app.episodes import SourceSpec, run_grasp
 from controller.app.evaluation import evaluate_dataset
@@ -137,12 +138,22 @@ def test_a_plugin_has_its_row_in_the_campaign(plugins, tmp_path):
     assert f"| {mine} | {res['still'][mine]['A']['accuracy']:.3f} |" in report
 
 
+def test_a_plugin_is_timed_beside_the_bundled_detectors(plugins):
+    mine = f"{plugins / 'mydet.py'}:make"
+    res = bench_detector(2, 7, None, plugins=(mine,))
+    plus, it = res["others"]["ahsl-plus (bundled, colour frames)"], res["others"][mine]
+    assert it["ms_per_frame"] > 0 and it["hough_multiple"] > 1  # ahsl-plus, wrapped
+    assert mine in res["table"] and plus["ms_per_frame"] > 0
+
+
 def test_the_campaign_takes_plugins_only(refusal, tmp_path):
     p = refusal("campaign", "--out", tmp_path / "c", "--method", "hough")
     assert p.returncode == 2 and "plays every method already" in p.stderr
     p = refusal("campaign", "--out", tmp_path / "c", "--method", "nowhere.py:make", "--quick")
     assert p.returncode == 2 and "nowhere.py does not exist" in p.stderr
     assert not (tmp_path / "c").exists()  # said before any work
+    p = refusal("bench", "--only", "loop", "--method", "mydet.py:make")
+    assert p.returncode == 2 and "--only detector" in p.stderr
 
 
 @pytest.mark.parametrize("method, needle", [
