@@ -35,6 +35,7 @@ from sim.generate import generate
 
 from ..loop import LATENCY_STEPS
 from .episodes import SourceSpec, episode_tasks, run_tasks, summarise, validate_spec, write_csv
+from .journal import Journal, run_fingerprint
 from .methods import METHODS, frame_inputs, is_plugin, make_detector
 
 __all__ = ["run_campaign", "tolerance_specs", "noise_threshold", "CAMPAIGN_SOURCES"]
@@ -206,8 +207,10 @@ def run_campaign(out: str | Path, *, episodes: int = 100, seed: int = 5000, work
         for t in episode_tasks(n_tol, seed, spec):
             tasks.append(t)
             keys.append((kind, spec.label, level))
+    journal = Journal(out / "campaign.partial.jsonl",
+                      run_fingerprint([t.spec for t in tasks]))
     done = run_tasks(tasks, workers=workers, progress=progress, desc="campaign",
-                     ray_address=ray_address)
+                     ray_address=ray_address, journal=journal)
     rows = []
     for (kind, _label, level), (row, _) in zip(keys, done, strict=True):
         rows.append({"study": kind, "level": "" if level is None else level, **row})
@@ -231,4 +234,5 @@ def run_campaign(out: str | Path, *, episodes: int = 100, seed: int = 5000, work
     write_report(out, res)
     atomic_write_bytes(out / "campaign.json",
                        (json.dumps(res, indent=2, default=float) + "\n").encode())
+    journal.remove()
     return res

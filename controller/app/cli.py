@@ -531,8 +531,10 @@ _INTERRUPTED = {
     "generate": "the frames rendered so far are kept: run the same command again to resume",
     "reproduce": "the complete data sets are kept and reused by the next run; the report was "
                  "not written: run the same command again",
-    "campaign": "the complete still-frame sets are kept and reused by the next run; the report "
-                "was not written: run the same command again",
+    "campaign": "the complete still-frame sets and the episodes played are kept and reused by "
+                "the next run; the report was not written: run the same command again",
+    "grasp": "the episodes played are kept (episodes.partial.jsonl in the --out folder): run "
+             "the same command again to play the rest",
     "demo": "the complete frame sets are kept and reused by the next run; the report was not "
             "finished: run the same command again",
 }

@@ -17,6 +17,7 @@ import json
 import math
 import multiprocessing as mp
 import statistics
+import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -39,6 +40,7 @@ from ..loop import (
 )
 from ..vision import DetectorProcess
 from .errors import UsageError
+from .journal import Journal, run_fingerprint, task_key
 from .methods import DEFAULT_METHOD, make_loop_detector
 from .threads import one_thread_per_process
 from .video import record_episode
@@ -230,41 +232,59 @@ def _worker_run(task: EpisodeTask) -> tuple[dict, list]:
 
 def run_tasks(tasks: list[EpisodeTask], *, workers: int = 1, progress: bool = True,
               desc: str = "grasp", runner: EpisodeRunner | None = None,
-              ray_address: str | None = None) -> list[tuple[dict, list]]:
+              ray_address: str | None = None, journal: Journal | None = None
+              ) -> list[tuple[dict, list]]:
     """Play every task; (row, steps) in task order.  ``workers`` > 1 spreads them over
-    processes, ``ray_address`` over a Ray cluster's workers."""
+    processes, ``ray_address`` over a Ray cluster's workers.  With a ``journal`` (tasks that
+    keep no steps), the tasks it holds are not played again (their rows come back with no
+    steps) and every task played is added to it as it finishes."""
     for spec in {t.spec for t in tasks}:
         validate_spec(spec)
-    bar = tqdm(total=len(tasks), desc=desc, unit="episode", disable=not progress)
+    keys = [task_key(t) for t in tasks] if journal is not None else []
+    kept = {k: journal.done[k] for k in keys if k in journal.done} if journal else {}
+    if kept and progress:
+        print(f"{desc}: {len(kept)} of {len(tasks)} episodes were played by an interrupted run "
+              f"({journal.path}); playing the other {len(tasks) - len(kept)}", file=sys.stderr)
+    todo = [t for t, k in zip(tasks, keys, strict=True) if k not in kept] if kept else tasks
+    bar = tqdm(total=len(todo), desc=desc, unit="episode", disable=not progress)
     out: list[tuple[dict, list]] = []
 
     def note(item):
+        if journal is not None:
+            journal.add(task_key(todo[len(out)]), item[0])
         out.append(item)
         ok = sum(r["success"] for r, _ in out)
         bar.set_postfix_str(f"grasped {ok}/{len(out)}")
         bar.update(1)
 
     try:
-        if ray_address is not None:
-            for item in ray_map(_worker_run, tasks, ray_address):
+        if not todo:
+            pass
+        elif ray_address is not None:
+            for item in ray_map(_worker_run, todo, ray_address):
                 note(item)
-        elif workers <= 1 or len(tasks) <= 1:
+        elif workers <= 1 or len(todo) <= 1:
             own = runner is None
             runner = runner or EpisodeRunner()
             try:
-                for task in tasks:
+                for task in todo:
                     note(runner.run(task))
             finally:
                 if own:
                     runner.close()
         else:
             ctx = mp.get_context("spawn")
-            with ctx.Pool(min(workers, len(tasks)), initializer=one_thread_per_process) as pool:
-                for item in pool.imap(_worker_run, tasks, chunksize=1):
+            with ctx.Pool(min(workers, len(todo)), initializer=one_thread_per_process) as pool:
+                for item in pool.imap(_worker_run, todo, chunksize=1):
                     note(item)
     finally:
         bar.close()
-    return out
+        if journal is not None:
+            journal.close()
+    if not kept:
+        return out
+    played = iter(out)
+    return [(kept[k], []) if k in kept else next(played) for k in keys]
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -333,13 +353,18 @@ def run_grasp(spec: SourceSpec, episodes: int, seed: int, out: Path, *, workers:
               ) -> tuple[list[dict], list[list], dict]:
     """Episodes of one feature source: rows, step traces and the summary; writes
     ``episodes.csv`` and ``summary.json`` to ``out`` and, with ``video``, the first episode's
-    video (played in this process)."""
+    video (played in this process).  Without ``keep_steps``, the episodes played are kept in
+    ``out/episodes.partial.jsonl`` as they finish (:mod:`controller.app.journal`): a run
+    stopped half-way resumes there, and the journal goes once the outputs are written."""
     if spec.vision_process and (ray_address is not None or (workers > 1 and episodes > 1)):
         raise UsageError("the detector's own process is for one episode runner (--workers 1, "
                          "no --ray): worker processes already share the cores, and a worker "
                          "cannot start a process of its own")
     validate_spec(spec)
     tasks = episode_tasks(episodes, seed, spec, sets=sets, keep_steps=keep_steps)
+    out = Path(out)
+    journal = None if keep_steps else Journal(out / "episodes.partial.jsonl",
+                                              run_fingerprint([spec]))
     done = []
     runner = None
     if video:
@@ -349,15 +374,16 @@ def run_grasp(spec: SourceSpec, episodes: int, seed: int, out: Path, *, workers:
     try:
         done += run_tasks(tasks, workers=workers, progress=progress,
                           desc=f"grasp ({spec.label})", runner=runner,
-                          ray_address=ray_address)
+                          ray_address=ray_address, journal=journal)
     finally:
         if runner is not None:
             runner.close()
     rows = [r for r, _ in done]
     summary = {**summarise(rows), "source": spec_dict(spec), "seed": seed,
                "sets": list(sets), "workers": workers}
-    out = Path(out)
     write_csv(rows, out / "episodes.csv")
     atomic_write_bytes(out / "summary.json",
                        (json.dumps(summary, indent=2, default=float) + "\n").encode())
+    if journal is not None:
+        journal.remove()
     return rows, [s for _, s in done], summary

@@ -33,7 +33,8 @@ from sim.scene import camera_fovy_deg, rangefinder_geometry
 
 __all__ = ["METHODS", "TRAINABLE", "PATCH_METHODS", "DEFAULT_METHOD", "MethodError",
            "make_detector", "frame_inputs", "range_readings", "make_loop_detector",
-           "loop_rangefinder", "is_plugin", "load_plugin", "PluginDetector", "PLUGIN_FORMS"]
+           "loop_rangefinder", "is_plugin", "load_plugin", "plugin_source", "PluginDetector",
+           "PLUGIN_FORMS"]
 
 METHODS = ("ahsl-plus", "ahsl", "hough", "hog-svm", "lbp-fcm", "rangefinder")
 TRAINABLE = ("ahsl-plus", "ahsl", "hog-svm")
@@ -228,6 +229,18 @@ def _import_target(target: str):
         del sys.modules[name]
         raise
     return module
+
+
+def plugin_source(spec: str) -> Path | None:
+    """The file a plug-in's code comes from (None when it cannot be found)."""
+    target = spec.rpartition(":")[0]
+    if target.endswith(".py"):
+        return Path(target).resolve()
+    try:
+        found = importlib.util.find_spec(target)
+    except (ImportError, ValueError):
+        return None
+    return Path(found.origin) if found is not None and found.origin else None
 
 
 def load_plugin(spec: str, model: str | None = None) -> PluginDetector:

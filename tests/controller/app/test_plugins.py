@@ -136,6 +136,7 @@ def test_a_plugin_has_its_row_in_the_campaign(plugins, tmp_path):
     assert set(res["still"][mine]) == {"A", "B"} and res["still"][mine]["A"]["n"] == 6
     report = (tmp_path / "c" / "campaign.md").read_text()
     assert f"| {mine} | {res['still'][mine]['A']['accuracy']:.3f} |" in report
+    assert not (tmp_path / "c" / "campaign.partial.jsonl").exists()  # the journal has served
 
 
 def test_a_plugin_is_timed_beside_the_bundled_detectors(plugins):
