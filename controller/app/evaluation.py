@@ -15,7 +15,7 @@ from sim.contact import contact_sheet, draw_line, draw_text
 from sim.dataset import open_dataset
 
 from .errors import UsageError
-from .methods import PATCH_METHODS, frame_inputs, make_detector
+from .methods import PATCH_METHODS, frame_inputs, is_plugin, make_detector
 
 __all__ = ["evaluate_dataset", "format_evaluation", "read_image", "detect_images",
            "worst_frames", "gallery"]
@@ -37,11 +37,15 @@ def evaluate_dataset(method: str, data: str | Path, model: str | None = None,
     pixels are wire), and those labels go through the method's own line step and frame
     decision: the accuracy is the line step's ceiling.
     """
-    if oracle_patches and method not in PATCH_METHODS:
+    if oracle_patches and method not in PATCH_METHODS and not is_plugin(method):
         raise UsageError(f"--oracle-patches replaces a patch classifier by the mask's labels: "
                          f"use it with {', '.join(PATCH_METHODS)}, not {method}")
     ds = open_dataset(data)
     det = make_detector(method, model, ds)
+    if oracle_patches and is_plugin(method) and not det.is_patch_method:
+        raise UsageError(f"--oracle-patches replaces a patch classifier by the mask's labels: "
+                         f"plug-in {method} has no {', '.join(det.PATCH_HOOKS)} (a patch "
+                         "method's grid, and its line step on given grid labels)")
     n = min(len(ds), limit) if limit else len(ds)
     frames = tqdm(frame_inputs(method, ds, n, masks=method != "rangefinder"), total=n,
                   desc=f"evaluate {method}" + (" (oracle patches)" if oracle_patches else ""),

@@ -183,6 +183,30 @@ class PluginDetector:
                               f"{exc} (call it from Python for the traceback)") from None
         return self._as_detection(d)
 
+    #: What a plug-in offers for ``evaluate --oracle-patches`` (its line step on grid labels
+    #: taken from the wire mask), as the bundled patch methods do.
+    PATCH_HOOKS = ("patch_size", "grid_boxes", "detection_from_patch_labels")
+
+    @property
+    def is_patch_method(self) -> bool:
+        return all(hasattr(self.impl, k) for k in self.PATCH_HOOKS)
+
+    @property
+    def patch_size(self) -> int:
+        return int(self.impl.patch_size)
+
+    def grid_boxes(self, shape) -> np.ndarray:
+        return np.asarray(self.impl.grid_boxes(shape))
+
+    def detection_from_patch_labels(self, image, positive, **_options) -> detector.Detection:
+        try:
+            d = self.impl.detection_from_patch_labels(image, positive)
+        except Exception as exc:
+            raise MethodError(f"plug-in {self.name}: detection_from_patch_labels raised "
+                              f"{type(exc).__name__}: {exc} (call it from Python for the "
+                              "traceback)") from None
+        return self._as_detection(d)
+
     def _as_detection(self, d) -> detector.Detection:
         get = d.get if isinstance(d, Mapping) else (lambda k: getattr(d, k, None))
         found, theta, lam = get("found"), get("theta_deg"), get("lambda_px")

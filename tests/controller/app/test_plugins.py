@@ -84,6 +84,17 @@ def test_a_plugin_scores_as_the_detector_it_wraps(plugins):
     assert mine["patches"] == bundled["patches"]  # a Detection keeps its patch decisions
 
 
+def test_a_plugin_patch_method_gets_its_line_steps_ceiling(plugins, refusal):
+    ds = plugins / "A"
+    mine = evaluate_dataset(f"{plugins / 'mydet.py'}:make", ds, progress=False,
+                            oracle_patches=True)
+    bundled = evaluate_dataset("ahsl-plus", ds, progress=False, oracle_patches=True)
+    assert mine["oracle_patches"] and mine["correct"] == bundled["correct"]
+    p = refusal("evaluate", "--data", ds, "--oracle-patches", "--quiet",
+                "--method", f"{plugins / 'mydet.py'}:upright")
+    assert p.returncode == 2 and "has no patch_size, grid_boxes" in p.stderr
+
+
 def test_a_plugins_plain_answers_are_read_as_lines(plugins):
     ds = open_dataset(plugins / "A")
     rows = ds.rows
