@@ -40,6 +40,7 @@ from ._validate import DetectorError, as_gray_uint8, check_min_side, check_model
 from .band import BandFit, BandParams, band_evidence_vector, band_hypotheses
 from .core import Detection, bundled_model_path, with_patches
 from .line import line_endpoints, theta_lambda_from_line
+from .model import FORMAT
 from .patches import points_on_mask
 from .plusfeat import (
     CONTEXT_NAMES,
@@ -58,7 +59,7 @@ __all__ = ["AhslPlus", "PlusParams", "MLPArrays", "LogisticArrays", "TreeEnsembl
            "default_plus_model_path"]
 
 PLUS_METHOD = "ahsl-plus"
-PLUS_FORMAT = "wiregrasp-detector"
+PLUS_FORMAT = FORMAT  # one model file format for every method (its metadata names the method)
 PLUS_FORMAT_VERSION = 1
 
 HYPOTHESIS_FEATURES = (
