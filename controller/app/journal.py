@@ -112,12 +112,17 @@ class Journal:
         if self._fh is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             fresh = self.stale or not self.path.is_file()
-            self._fh = open(self.path, "w" if fresh else "a", encoding="utf-8")
             if fresh:
+                self._fh = open(self.path, "w", encoding="utf-8")
                 self._fh.write(json.dumps({"format": JOURNAL_FORMAT,
                                            "fingerprint": self.fingerprint}) + "\n")
-                for k, r in self.done.items():  # none when stale
-                    self._fh.write(json.dumps({"task": k, "row": r}, default=_plain) + "\n")
+            else:
+                with open(self.path, "rb") as fh:  # a line cut short stays a line of its own
+                    size = fh.seek(0, 2)
+                    cut = size > 0 and fh.seek(size - 1) >= 0 and fh.read(1) != b"\n"
+                self._fh = open(self.path, "a", encoding="utf-8")
+                if cut:
+                    self._fh.write("\n")
             self.stale = False
         self._fh.write(json.dumps({"task": key, "row": row}, default=_plain) + "\n")
         self._fh.flush()

@@ -90,3 +90,11 @@ def test_the_fingerprint_follows_the_model_file(tmp_path):
     j.close()
     assert Journal(tmp_path / "j.jsonl", a).done == {"task": {"seed": 1, "x": 0.5}}
     assert Journal(tmp_path / "j.jsonl", run_fingerprint([spec])).done == {}
+    # a run stopped in the middle of a line: the next one's rows start on a line of their own
+    with open(tmp_path / "j.jsonl", "a") as fh:
+        fh.write('{"task": "cut", "row": {"se')
+    j = Journal(tmp_path / "j.jsonl", a)
+    j.add("next", {"seed": 2})
+    j.close()
+    assert Journal(tmp_path / "j.jsonl", a).done == {"task": {"seed": 1, "x": 0.5},
+                                                      "next": {"seed": 2}}
