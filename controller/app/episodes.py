@@ -246,12 +246,13 @@ def run_tasks(tasks: list[EpisodeTask], *, workers: int = 1, progress: bool = Tr
         print(f"{desc}: {len(kept)} of {len(tasks)} episodes were played by an interrupted run "
               f"({journal.path}); playing the other {len(tasks) - len(kept)}", file=sys.stderr)
     todo = [t for t, k in zip(tasks, keys, strict=True) if k not in kept] if kept else tasks
+    todo_keys = [k for k in keys if k not in kept]
     bar = tqdm(total=len(todo), desc=desc, unit="episode", disable=not progress)
     out: list[tuple[dict, list]] = []
 
     def note(item):
         if journal is not None:
-            journal.add(task_key(todo[len(out)]), item[0])
+            journal.add(todo_keys[len(out)], item[0])
         out.append(item)
         ok = sum(r["success"] for r, _ in out)
         bar.set_postfix_str(f"grasped {ok}/{len(out)}")

@@ -52,7 +52,7 @@ def run_fingerprint(specs) -> str:
     h = hashlib.sha256()
     for f in _package_files():
         h.update(f.name.encode() + b"\0" + f.read_bytes())
-    for spec in sorted({s for s in specs}, key=repr):
+    for spec in sorted(set(specs), key=repr):
         for extra in (spec.model, plugin_source(spec.method) if is_plugin(spec.method) else None):
             if extra is not None and Path(extra).is_file():
                 h.update(str(extra).encode() + b"\0" + Path(extra).read_bytes())

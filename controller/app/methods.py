@@ -107,9 +107,7 @@ def make_loop_detector(method: str, model: str | None = None):
     chooses for the still frames' wires (12 to 37 px wide) does not suit a near wire 60 px and
     wider (with it, 1 of 10 episodes that AHSL failed grasped, against 7 with one stride).
     """
-    if is_plugin(_check(method)):
-        return load_plugin(method, model)
-    if method in ("ahsl", "hog-svm"):
+    if _check(method) in ("ahsl", "hog-svm"):
         det = make_detector(method, model).with_params(
             centre_pairs=True, min_positives=LOOP_MIN_PATCHES, min_inliers=LOOP_MIN_PATCHES)
         if method == "ahsl":
@@ -176,12 +174,7 @@ class PluginDetector:
     def detect(self, image, **_options) -> detector.Detection:
         """``impl.detect(image)`` as a Detection; a plug-in's own options are its business
         (the robot's self mask is :func:`detector.robot.robot_mask` for one that wants it)."""
-        try:
-            d = self.impl.detect(image)
-        except Exception as exc:  # the user's code: said in one line, with where it came from
-            raise MethodError(f"plug-in {self.name}: detect raised {type(exc).__name__}: "
-                              f"{exc} (call it from Python for the traceback)") from None
-        return self._as_detection(d)
+        return self._call("detect", image)
 
     #: What a plug-in offers for ``evaluate --oracle-patches`` (its line step on grid labels
     #: taken from the wire mask), as the bundled patch methods do.
@@ -199,12 +192,16 @@ class PluginDetector:
         return np.asarray(self.impl.grid_boxes(shape))
 
     def detection_from_patch_labels(self, image, positive, **_options) -> detector.Detection:
+        return self._call("detection_from_patch_labels", image, positive)
+
+    def _call(self, what: str, *args) -> detector.Detection:
+        """``impl.<what>(*args)`` as a Detection; the user's code raising is said in one line,
+        with where it came from."""
         try:
-            d = self.impl.detection_from_patch_labels(image, positive)
+            d = getattr(self.impl, what)(*args)
         except Exception as exc:
-            raise MethodError(f"plug-in {self.name}: detection_from_patch_labels raised "
-                              f"{type(exc).__name__}: {exc} (call it from Python for the "
-                              "traceback)") from None
+            raise MethodError(f"plug-in {self.name}: {what} raised {type(exc).__name__}: "
+                              f"{exc} (call it from Python for the traceback)") from None
         return self._as_detection(d)
 
     def _as_detection(self, d) -> detector.Detection:
