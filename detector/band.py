@@ -52,12 +52,12 @@ import numpy as np
 
 from conventions import NO_WIRE_LAMBDA_PX
 
-from .core import Detection
+from .detection import Detection
 from .line import line_endpoints, ransac_iterations, theta_lambda_from_line
 from .patches import points_on_mask
 
 __all__ = ["BandParams", "BandFit", "fit_band", "refine_with_edges", "detection_from_band",
-           "band_evidence_vector", "EVIDENCE_NAMES"]
+           "band_evidence_vector", "centre_on_band", "EVIDENCE_NAMES"]
 
 
 @dataclass(frozen=True)
@@ -400,6 +400,39 @@ def _centre_line(pts, w, band, point, direction, p: BandParams, shape, ignore, m
     g = float(_clip(0.5 * g2, -p.max_divergence, p.max_divergence))
     w0 = _average(width - 2 * g * ts, ww)
     return new_point, new_dir, (-0.5 * w0, -g, 0.5 * w0, g)
+
+
+def centre_on_band(image, centres_uv, inliers, point, direction, *, ignore=None, m: int = 12,
+                   params: BandParams | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Place a line fitted to a band of patch centres on the wire's centre line.
+
+    ``centres_uv`` (K, 2) are the positive patch centres, ``inliers`` (K,) bool those of the
+    band the line (``point``, unit ``direction``) was fitted to (e.g. by RANSAC).  As the band
+    step does for its own bands: the line is centred between the band's two edges (the
+    mid-points of its slices, :func:`_centre_line`), then moved onto the mid-line of the
+    wire's two silhouette edges in ``image`` ((H, W) grey or (H, W, C) colour) where they are
+    found (:func:`refine_with_edges`).  Returns (point, direction, refined from the edges);
+    the line comes back as it was when the band has fewer than two patches.
+    """
+    p = params or BandParams()
+    pts = np.asarray(centres_uv, dtype=np.float64).reshape(-1, 2)
+    band = np.asarray(inliers, dtype=bool).reshape(-1)
+    point = np.asarray(point, dtype=np.float64)
+    direction = _canon(np.asarray(direction, dtype=np.float64))
+    if band.sum() < 2:
+        return point, direction, False
+    img = np.asarray(image)
+    shape = img.shape[:2]
+    point, direction, edges = _centre_line(pts, np.ones(len(pts)), band, point, direction, p,
+                                           shape, ignore, m)
+    if edges is None:
+        return point, direction, False
+    tb = (pts[band] - point) @ direction
+    r = refine_with_edges(np.ascontiguousarray(img, dtype=np.float32), point, direction, edges,
+                          (float(tb.min()) - m / 2, float(tb.max()) + m / 2), p, ignore)
+    if not r.get("ok"):
+        return point, direction, False
+    return r["point"], r["direction"], True
 
 
 def _wls_line(x, y, w):

@@ -7,16 +7,17 @@ metrics and the benchmark only use that interface.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 import assets
-from conventions import NO_WIRE_LAMBDA_PX, NO_WIRE_THETA_DEG
 
 from . import filter as _filter
 from ._validate import DetectorError, as_gray_uint8, check_choice, check_int
+from .band import centre_on_band
+from .detection import Detection
 from .features import n_features, patch_features
 from .lbp import _lbp_codes
 from .line import centre_edge_pair, fit_line, line_endpoints, theta_lambda_from_line
@@ -60,6 +61,11 @@ class Params:
     ``ransac_iterations`` None means eq. 17, adaptive: k = 11 for the paper's ε = 0.5, more
     when the consensus found holds a smaller share, up to ``detector.line.MAX_ITERATIONS``
     (400); a number fixes k (the paper used 15).
+    ``band_centre``: RANSAC's line is placed on the wire's centre, between the band's edges
+    and then between the wire's two silhouettes in the camera image
+    (:func:`detector.band.centre_on_band`), as ``ahsl-plus``'s band step places its own; the
+    inliers, and so the no-wire rule, are RANSAC's.  A model trained by this version has it
+    on (older models: off, the line through the inliers as before).
     """
 
     filter: str = "adaptive"
@@ -78,6 +84,7 @@ class Params:
     class_weight_pos: float = 1.0  # the SVM's C for wire patches is C x this (class balance)
     centre_pairs: bool = False  # centre the line between two edge bands (line.centre_edge_pair)
     min_share: float = 0.0
+    band_centre: bool = False  # the line placed on the wire's centre (band.centre_on_band)
 
     def __post_init__(self):
         check_choice("filter", self.filter, _filter.MODES)
@@ -96,42 +103,6 @@ class Params:
         return dataclasses.asdict(self)
 
 
-@dataclass(frozen=True)
-class Detection:
-    """One frame's answer. θ = 0 and λ = 1000 when ``found`` is False.
-
-    For drawing: ``centres_uv`` (K, 2) centres of the positive patches, ``inliers`` (K,) mask of
-    the RANSAC inliers among them, ``endpoints_uv`` (2, 2) where the line meets the top and
-    bottom rows (None without a line), ``c`` the filter constant used (nan when off).
-    A patch method also gives its grid, for patch-level figures: ``patch_boxes`` (N, 2) the
-    top-left (row, col) of every grid patch of side ``patch_size``, ``patch_positive`` (N,)
-    those it called wire, ``patch_counted`` (N,) those it did not disregard (off the robot).
-    """
-
-    found: bool
-    theta_deg: float = NO_WIRE_THETA_DEG
-    lambda_px: float = NO_WIRE_LAMBDA_PX
-    n_patches: int = 0
-    n_positives: int = 0
-    n_inliers: int = 0
-    centres_uv: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    inliers: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-    endpoints_uv: np.ndarray | None = None
-    c: float = float("nan")
-    patch_boxes: np.ndarray | None = None
-    patch_positive: np.ndarray | None = None
-    patch_counted: np.ndarray | None = None
-    patch_size: int = 0
-
-    def as_dict(self) -> dict:
-        """The JSON face: found, theta_deg, lambda_px (docs/CONVENTIONS.md §4 `detect`)."""
-        return {
-            "found": bool(self.found),
-            "theta_deg": float(self.theta_deg),
-            "lambda_px": float(self.lambda_px),
-        }
-
-
 def detection_from_centres(
     centres_uv,
     shape: tuple[int, int],
@@ -147,6 +118,8 @@ def detection_from_centres(
     rng=None,
     centre_pairs: bool = False,
     ignore=None,
+    image=None,
+    patch_size: int = 12,
 ) -> Detection:
     """RANSAC line through the wire patches' centres → :class:`Detection`, AHSL's rule.
 
@@ -156,6 +129,9 @@ def detection_from_centres(
     ``centre_pairs``: centre the line between the wire's two edge bands
     (:func:`detector.line.centre_edge_pair`). ``ignore``: an (H, W) bool mask of pixels to
     disregard (e.g. the robot's own gripper in view); centres on it are dropped.
+    ``image``: the camera frame ((H, W) grey or (H, W, 3) colour); when given, RANSAC's line
+    is placed on the wire's centre (:func:`detector.band.centre_on_band`; ``patch_size``: the
+    side of the patches whose centres these are); the found rule is unchanged.
     """
     centres = np.asarray(centres_uv, dtype=np.float64).reshape(-1, 2)
     if ignore is not None and len(centres):
@@ -165,8 +141,12 @@ def detection_from_centres(
     if centre_pairs and fit:
         fit = centre_edge_pair(centres, fit, threshold_px=threshold_px, iterations=iterations,
                                rng=rng)
+    point, direction = (fit.point, fit.direction) if fit else (None, None)
+    if image is not None and fit:
+        point, direction, _ = centre_on_band(image, centres, fit.inliers, point, direction,
+                                             ignore=ignore, m=patch_size)
     theta_lam = (
-        theta_lambda_from_line(fit.point, fit.direction, shape, max_abs_theta_deg) if fit else None
+        theta_lambda_from_line(point, direction, shape, max_abs_theta_deg) if fit else None
     )
     n_in = fit.n_inliers if fit else 0
     common = dict(
@@ -185,7 +165,7 @@ def detection_from_centres(
         True,
         theta_deg=theta_lam[0],
         lambda_px=theta_lam[1],
-        endpoints_uv=line_endpoints(fit.point, fit.direction, shape),
+        endpoints_uv=line_endpoints(point, direction, shape),
         **common,
     )
 
@@ -200,7 +180,7 @@ def with_patches(d: Detection, boxes, positive, m: int, shape, ignore) -> Detect
 
 class PatchGrid:
     """The grid face of a patch method (AHSL, HOG + SVM): a class with ``params.m`` and a line
-    step ``_line_step(boxes, decisions, shape, *, rng, ignore)`` gets its grid and
+    step ``_line_step(boxes, decisions, shape, *, rng, ignore, image)`` gets its grid and
     :meth:`detection_from_patch_labels`, the line step on given labels instead of its
     classifier's (with labels from the wire mask: the line step's ceiling, ``evaluate
     --oracle-patches``)."""
@@ -223,7 +203,7 @@ class PatchGrid:
             raise DetectorError(f"{positive.size} patch labels for a grid of {len(boxes)} "
                                 "patches")
         return self._line_step(boxes, np.where(positive, 1.0, -1.0), shape, rng=rng,
-                               ignore=resolve_ignore(ignore, shape))
+                               ignore=resolve_ignore(ignore, shape), image=image)
 
 
 class Detector(PatchGrid):
@@ -270,20 +250,33 @@ class Detector(PatchGrid):
         answer). ``ignore``: (H, W) bool, pixels whose patches are disregarded; None: the
         robot's own gripper (:func:`detector.robot.robot_mask`).
         """
-        boxes, dec, shape, c = self.patch_decisions(image)
+        gray = as_gray_uint8(image, min_side=self.params.m)
+        boxes, dec, shape, c = self.patch_decisions(gray)
         ignore = resolve_ignore(ignore, shape)
-        return self.detection_from_decisions(boxes, dec, shape, c, rng=rng, ignore=ignore)
+        return self.detection_from_decisions(boxes, dec, shape, c, rng=rng, ignore=ignore,
+                                             image=gray)
 
     def detection_from_decisions(self, boxes, dec, shape, c=float("nan"), *, rng=None,
-                                 ignore=None):
-        """Positive patches → RANSAC line → Detection (the thresholds applied)."""
+                                 ignore=None, image=None):
+        """Positive patches → RANSAC line → Detection (the thresholds applied).  ``image``:
+        the camera frame the decisions are of, for ``params.band_centre``: the line is placed
+        on the wire's centre in its grey version (without it, the line is RANSAC's through
+        its inliers)."""
         p = self.params
+        if image is not None and p.band_centre:
+            image = as_gray_uint8(image, min_side=p.m)
+            if image.shape != tuple(shape[:2]):
+                raise DetectorError(f"the image is {image.shape[1]} x {image.shape[0]} but the "
+                                    f"decisions are of a {shape[1]} x {shape[0]} one")
+        else:
+            image = None
         d = detection_from_centres(
             box_centres_uv(boxes[dec > 0], p.m), shape, n_patches=len(boxes),
             threshold_px=p.ransac_threshold_px, iterations=p.ransac_iterations,
             min_positives=p.min_positives, min_inliers=p.min_inliers, min_share=p.min_share,
             max_abs_theta_deg=p.max_abs_theta_deg, c=c, rng=rng,
             centre_pairs=p.centre_pairs, ignore=ignore,
+            image=image, patch_size=p.m,
         )
         return with_patches(d, boxes, dec > 0, p.m, shape, ignore)
 

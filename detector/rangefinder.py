@@ -30,7 +30,7 @@ import numpy as np
 from conventions import IMAGE_HEIGHT, IMAGE_WIDTH, WIRE_RADIUS_M
 
 from ._validate import DetectorError
-from .core import Detection
+from .detection import Detection
 from .line import theta_lambda_from_line
 
 __all__ = ["RangefinderDetector", "RangefinderGeometry"]

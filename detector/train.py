@@ -31,7 +31,12 @@ inside the wire's circle), 12 to 37 px in sets A and B, wider near the grasp.  S
 distance is chosen like the paper's other empirical settings: on the training frames, the one
 of one to three strides that gives the most accurate frames (the winner is refined by total
 least squares through its inliers, so a band as wide as the wire puts the line on its centre,
-where a band of one stride takes one edge of a wide wire).
+where a band of one stride takes one edge of a wide wire).  The line is then placed on the
+wire's centre (``band_centre``, :func:`detector.band.centre_on_band`): between the band's
+edges and the wire's two silhouettes in the frame, as ``ahsl-plus``'s band step does.  Through
+the inliers alone, the line still follows the patches that lie along one side of a wire
+cut by the image border or an obstacle (perfect patch labels through this line step: 0.912 /
+0.916 on the seed-900 test sets A / B without it, 0.946 / 0.936 with it).
 
 Each image is filtered once and its LBP computed once; features are read at its boxes.
 """
@@ -178,6 +183,7 @@ def train(
     mining_rounds: int = 0,
     mine_per_image: int = 10,
     balance_classes: bool = True,
+    band_centre: bool = True,
     rng=None,
 ) -> Detector:
     """Fit an AHSL detector; see the module docstring for ``samples``.
@@ -193,10 +199,13 @@ def train(
     to ``mine_per_image`` pool negatives that the current SVM scores highest (hard negatives,
     the bootstrapping of Dalal and Triggs) and refits with the same (C, γ).  Without
     ``per_image`` every box is used as given and nothing is mined.
+    ``band_centre``: RANSAC's line placed on the wire's centre (:class:`Params`); the inlier
+    distance and the share are chosen with it, on the grey frames.
     """
     rng = np.random.default_rng(rng)
     mining_rounds = check_int("mining_rounds", mining_rounds, 0)
-    base = Params(filter=filter, beta=float(beta), m=m, P=P, R=float(R))
+    base = Params(filter=filter, beta=float(beta), m=m, P=P, R=float(R),
+                  band_centre=bool(band_centre))
     pools, prepared = [], []
     n_images = 0
     for gray, boxes, labels, truth in iter_samples(samples, m):
@@ -329,7 +338,8 @@ def _select_line_step(det: Detector, prepared, bands) -> tuple[float, float, flo
         boxes, dec, shape, c = det.patch_decisions(gray)
         ignore = resolve_ignore(None, shape)
         for t in bands:
-            d = loose[t].detection_from_decisions(boxes, dec, shape, c, ignore=ignore)
+            d = loose[t].detection_from_decisions(boxes, dec, shape, c, ignore=ignore,
+                                                  image=gray)
             records[t].append(
                 {
                     "n_positives": d.n_positives,

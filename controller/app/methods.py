@@ -106,13 +106,15 @@ def make_loop_detector(method: str, model: str | None = None):
     rule (no share): the pairing was built for that band, and the wider band its training
     chooses for the still frames' wires (12 to 37 px wide) does not suit a near wire 60 px and
     wider (with it, 1 of 10 episodes that AHSL failed grasped, against 7 with one stride).
+    Its line is the pair's mid-line, not placed on the silhouettes (``band_centre`` off): the
+    loop's figures were measured so.
     """
     if _check(method) in ("ahsl", "hog-svm"):
         det = make_detector(method, model).with_params(
             centre_pairs=True, min_positives=LOOP_MIN_PATCHES, min_inliers=LOOP_MIN_PATCHES)
         if method == "ahsl":
             det = det.with_params(ransac_threshold_px=float(detector.stride(det.params.m)),
-                                  min_share=0.0)
+                                  min_share=0.0, band_centre=False)
         return det
     if method != "rangefinder":
         return make_detector(method, model)

@@ -278,7 +278,9 @@ class HogSvmDetector(PatchGrid):
                                     ignore=resolve_ignore(ignore, shape))
 
     def _from_decisions(self, boxes, dec, shape, *, rng=None, loose: bool = False,
-                        ignore=None) -> Detection:
+                        ignore=None, image=None) -> Detection:
+        # ``image`` is the line step face's (PatchGrid); this method's line is RANSAC's
+        # through its inliers and does not read it
         p = self.params
         d = detection_from_centres(
             box_centres_uv(boxes[dec > 0], p.m),

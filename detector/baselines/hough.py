@@ -40,7 +40,7 @@ import cv2
 import numpy as np
 
 from .._validate import DetectorError, as_gray_uint8
-from ..core import Detection
+from ..detection import Detection
 from ..line import line_endpoints, theta_lambda_from_line
 from ..robot import resolve_ignore
 

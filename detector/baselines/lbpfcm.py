@@ -52,7 +52,7 @@ import math
 import numpy as np
 
 from .._validate import DetectorError, as_gray_uint8, check_int
-from ..core import Detection
+from ..detection import Detection
 from ..lbp import _lbp_codes
 from ..line import fit_line, line_endpoints, theta_lambda_from_line
 from ..patches import box_centres_uv, grid_boxes, patch_index, points_on_mask, stride

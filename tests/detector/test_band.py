@@ -1,5 +1,6 @@
-"""The band line step on synthetic frames: a wire's band is centred, and a short piece of wire
-at a corner of the image is refined from its silhouettes."""
+"""The band line step on synthetic frames: a wire's band is centred, a short piece of wire at a
+corner of the image is refined from its silhouettes, and AHSL's RANSAC line is placed on the
+band the same way."""
 
 import cv2
 import numpy as np
@@ -7,6 +8,7 @@ import pytest
 from conftest import band_mask
 
 from detector.band import BandParams, band_hypotheses, refine_with_edges
+from detector.core import detection_from_centres
 from detector.line import theta_lambda_from_line
 from detector.metrics import is_correct, oracle_patch_labels
 from detector.patches import box_centres_uv, grid_boxes
@@ -74,3 +76,29 @@ def test_edge_lines_that_cross_over_give_no_refinement_not_an_error(half):
     out = refine_with_edges(img, np.array([159.5, 119.5]), np.array([0.0, 1.0]),
                             (half, 0.0, -half, 0.0), (-100.0, 100.0), BandParams())
     assert out["ok"] is False
+
+
+def test_band_centre_puts_ransacs_line_on_the_wire_between_its_silhouettes():
+    """RANSAC's line through its inliers follows the patches, and where a wire is cut by the
+    image border or is wide its patches do not lie about its centre line; placed on the band's
+    centre and the wire's two silhouettes in the frame (``band_centre``), it is right on most
+    frames where the line through the inliers is not."""
+    rng = np.random.default_rng(3)
+    kw = dict(n_patches=len(BOXES), threshold_px=18.0, iterations=None, min_positives=12,
+              min_inliers=12, min_share=0.4)
+    through = placed = n = 0
+    while n < 120:
+        theta, lam, width = rng.uniform(-80, 80), rng.uniform(-300, 300), rng.uniform(12, 37)
+        mask = band_mask(theta, lam, width)
+        pos = oracle_patch_labels(mask, BOXES, 12)
+        if pos.sum() < 12:
+            continue
+        n += 1
+        img = _frame(mask, rng)
+        label = {"has_wire": 1, "theta_deg": theta, "lambda_px": lam}
+        d0 = detection_from_centres(CENTRES[pos], img.shape[:2], **kw)
+        d1 = detection_from_centres(CENTRES[pos], img.shape[:2], image=img, **kw)
+        assert d1.found == d0.found and d1.n_inliers == d0.n_inliers  # the no-wire rule's
+        through += is_correct(d0.found, d0.theta_deg, d0.lambda_px, label)
+        placed += is_correct(d1.found, d1.theta_deg, d1.lambda_px, label)
+    assert placed / n >= 0.92 and placed - through >= 0.08 * n, (through / n, placed / n)

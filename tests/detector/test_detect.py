@@ -1,6 +1,7 @@
 """AHSL's own parts: the bundled model, training input checks, the metrics, the bench and the
 no-wire thresholds (what every vision method shares is in test_vision_methods.py)."""
 
+import json
 import math
 
 import numpy as np
@@ -241,3 +242,22 @@ def test_share_rule_keeps_a_short_wire_that_counts_for_a_noisy_classifier_turn_a
     assert d.n_inliers >= 12 and d.n_inliers < 0.4 * d.n_positives and not d.found
     with pytest.raises(detector.DetectorError, match="min_share"):
         detector.Params(min_share=1.5)
+
+
+def test_ahsl_models_keep_the_line_step_they_were_trained_with(trained, tmp_path):
+    """A model trained by this version places its line on the band (``band_centre``); a file
+    saved before the knob existed loads with the line through the inliers, as it was chosen
+    with; the frame the line is placed in must be the one the decisions are of."""
+    assert trained.params.band_centre
+    path = trained.save(tmp_path / "m.npz")
+    z = dict(np.load(path))
+    meta = json.loads(str(z["metadata"]))
+    del meta["params"]["band_centre"]
+    z["metadata"] = np.array(json.dumps(meta))
+    old = tmp_path / "old.npz"
+    np.savez(old, **z)
+    assert not detector.load(old).params.band_centre and detector.load(path).params.band_centre
+    img = draw_frame(10, 20, rng=3)[0]
+    boxes, dec, shape, c = trained.patch_decisions(img)
+    with pytest.raises(detector.DetectorError, match="the image is 160 x 120"):
+        trained.detection_from_decisions(boxes, dec, shape, c, image=img[::2, ::2])

@@ -22,8 +22,10 @@ from detector.rangefinder import RangefinderDetector
 
 LOOP_RULE = {"centre_pairs": True, "min_positives": LOOP_MIN_PATCHES,
              "min_inliers": LOOP_MIN_PATCHES}
-# AHSL's besides: a one-stride inlier band (its grid's), no share rule
-AHSL_LOOP_RULE = {**LOOP_RULE, "ransac_threshold_px": 9.0, "min_share": 0.0}
+# AHSL's besides: a one-stride inlier band (its grid's), no share rule, the pair's mid-line
+# not placed on the silhouettes (the loop's figures were measured so)
+AHSL_LOOP_RULE = {**LOOP_RULE, "ransac_threshold_px": 9.0, "min_share": 0.0,
+                  "band_centre": False}
 
 
 def _rule(method):
