@@ -13,13 +13,17 @@ from sim.generate import generate
 
 # Floors of the bundled models on the fresh sets below (60 frames each of A and B, seed 4242),
 # a little under what they measure there (README; on 500-frame sets ahsl-plus scores 0.926 on
-# A and 0.944 on B, the paper's AHSL 0.600 / 0.612, Hough 0.67 / 0.46): answering "no wire" on
+# A and 0.944 on B, the paper's AHSL 0.696 / 0.714, Hough 0.67 / 0.46): answering "no wire" on
 # every frame would score about 0.1.
 PLUS_MIN = 0.80  # ahsl-plus: 0.933 on A, 0.933 on B
 PLUS_OVER_HOUGH = 0.15  # Hough: 0.667 on A, 0.467 on B
 PLUS_ORACLE_MIN = 0.90  # ahsl-plus's line step on oracle patches: 0.950 / 0.967
-AHSL_MIN = 0.45  # the paper's AHSL: 0.567 / 0.600 (0.250 / 0.450 with a one-stride band)
-AHSL_ORACLE_MIN = 0.82  # its RANSAC line step on oracle patches: 0.900 / 0.917 (0.717 / 0.750)
+# the paper's AHSL: 0.667 / 0.667 (its line through RANSAC's inliers: 0.567 / 0.600; with a
+# one-stride band: 0.250 / 0.450)
+AHSL_MIN = 0.55
+# its line step on oracle patches: 0.917 / 0.933 (through the inliers: 0.900 / 0.917; with a
+# one-stride band: 0.717 / 0.750)
+AHSL_ORACLE_MIN = 0.85
 TRAINED_MIN = 0.70  # ahsl-plus trained by default on 40 + 40 other frames: 0.833 / 0.800
 
 
@@ -51,8 +55,8 @@ def test_oracle_patches_give_each_line_steps_ceiling(small_sets, s):
     plus, ahsl = (_accuracy(m, ds, oracle=True) for m in ("ahsl-plus", "ahsl"))
     assert plus >= PLUS_ORACLE_MIN and ahsl >= AHSL_ORACLE_MIN, (plus, ahsl)
     # the band step centres the line between the wire's edges; RANSAC through the patch
-    # centres (an inlier band as wide as the wire, its line refined through the inliers) comes
-    # close but not level
+    # centres (an inlier band as wide as the wire, its line then placed on the band the same
+    # way) comes close but not level: its fixed no-wire rule turns away the shortest pieces
     assert plus > ahsl, (plus, ahsl)
 
 
