@@ -104,13 +104,21 @@ class Dataset:
                                f"set's {want[0]}x{want[1]} (manifest.json); regenerate the set")
         return img[..., ::-1].copy() if colour else img
 
+    def _row(self, i) -> dict:
+        n = len(self.rows)
+        if isinstance(i, bool) or not isinstance(i, int | np.integer):
+            raise TypeError(f"a frame index is an integer, not {type(i).__name__}")
+        if not -n <= i < n:
+            raise IndexError(f"no frame {i} in {self.root}: it holds {n} frames, 0 to {n - 1}")
+        return self.rows[i]
+
     def image(self, i: int) -> np.ndarray:
-        """Frame i as (H, W, 3) uint8 RGB."""
-        return self._read(self.rows[i]["image"], colour=True)
+        """Frame i as (H, W, 3) uint8 RGB (negative i counts from the end)."""
+        return self._read(self._row(i)["image"], colour=True)
 
     def mask(self, i: int) -> np.ndarray:
         """The visible-wire mask of frame i, (H, W) uint8 in {0, 255}."""
-        return self._read(self.rows[i]["mask"], colour=False)
+        return self._read(self._row(i)["mask"], colour=False)
 
     def frames(self) -> Iterator[tuple[np.ndarray, dict]]:
         for i in range(len(self)):

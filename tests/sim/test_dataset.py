@@ -133,6 +133,22 @@ def test_corrupt_data_sets_are_reported(reference, tmp_path):
         ds.mask(3)
 
 
+def test_a_frame_index_outside_the_set_says_how_many_frames_it_holds(reference):
+    # before: "list index out of range"
+    ds = open_dataset(reference)
+    n = len(ds)
+    assert np.array_equal(ds.image(-1), ds.image(n - 1))  # as a list counts
+    for bad in (n, -n - 1, 99):
+        with pytest.raises(IndexError, match=rf"no frame {bad} in .*: it holds {n} frames, "
+                                             rf"0 to {n - 1}"):
+            ds.image(bad)
+        with pytest.raises(IndexError, match=f"no frame {bad}"):
+            ds.mask(bad)
+    with pytest.raises(TypeError, match="a frame index is an integer, not str"):
+        ds.image("1")
+    assert np.array_equal(ds.image(np.int64(1)), ds.image(1))
+
+
 def test_training_patches_follow_the_mask(reference):
     ds = open_dataset(reference)
     rng = np.random.default_rng(0)
