@@ -38,9 +38,10 @@ from conventions import atomic_path
 
 from ._validate import DetectorError, as_gray_uint8, check_min_side, check_model_method, read_npz
 from .band import BandFit, BandParams, band_evidence_vector, band_hypotheses
-from .core import Detection, bundled_model_path, with_patches
+from .core import bundled_model_path, with_patches
+from .detection import Detection
 from .line import line_endpoints, theta_lambda_from_line
-from .model import FORMAT
+from .model import FORMAT  # one model file format for every method; its metadata names it
 from .patches import points_on_mask
 from .plusfeat import (
     CONTEXT_NAMES,
@@ -59,7 +60,6 @@ __all__ = ["AhslPlus", "PlusParams", "MLPArrays", "LogisticArrays", "TreeEnsembl
            "default_plus_model_path"]
 
 PLUS_METHOD = "ahsl-plus"
-PLUS_FORMAT = FORMAT  # one model file format for every method (its metadata names the method)
 PLUS_FORMAT_VERSION = 1
 
 HYPOTHESIS_FEATURES = (
@@ -527,7 +527,7 @@ class AhslPlus:
     def save(self, path) -> Path:
         """Write the model file atomically (plain arrays + JSON metadata); returns the path."""
         meta = {
-            "format": PLUS_FORMAT, "format_version": PLUS_FORMAT_VERSION,
+            "format": FORMAT, "format_version": PLUS_FORMAT_VERSION,
             "method": PLUS_METHOD, "params": dataclasses.asdict(self.params),
             "stage2": self.stage2_kind(), "verifier": self.verifier is not None,
             "feature_names": list(FEATURE_NAMES), "context_names": list(CONTEXT_NAMES),
@@ -550,7 +550,7 @@ def load_plus(path=None) -> AhslPlus:
                             "train --method ahsl-plus --data DIR --out MODEL` or pass an "
                             "existing --model")
     z = read_npz(path, bad)
-    check_model_method(z, path, PLUS_METHOD, PLUS_FORMAT)
+    check_model_method(z, path, PLUS_METHOD, FORMAT)
     if "metadata" not in z:
         raise DetectorError(f"{bad} (no metadata); retrain it")
     try:
@@ -558,7 +558,7 @@ def load_plus(path=None) -> AhslPlus:
         arrays = {k: np.array(v, dtype=np.float64) for k, v in z.items() if k != "metadata"}
     except (ValueError, TypeError) as exc:
         raise DetectorError(f"{bad} ({type(exc).__name__}: {exc}); retrain it") from None
-    if not isinstance(meta, dict) or meta.get("format") != PLUS_FORMAT \
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT \
             or meta.get("method") != PLUS_METHOD:
         raise DetectorError(f"{bad} (metadata format/method)")
     if meta.get("format_version") != PLUS_FORMAT_VERSION:
