@@ -33,6 +33,7 @@ across the patch's ridge orientation (a wire is a long straight band).
 from __future__ import annotations
 
 import functools
+import math
 
 import cv2
 import numpy as np
@@ -84,36 +85,27 @@ def grid_centres_uv(h: int, w: int, m: int = M, s: int = S) -> np.ndarray:
     return out
 
 
-def _integral_into(out: np.ndarray) -> np.ndarray:
-    """Turn ``out`` (bh + 1, bw + 1, C) float64, holding a block image in ``out[1:, 1:]`` and
-    zeros in its first row and column, into that image's summed-area table, in place.
-
-    The sums are taken in the order of ``cv2.integral`` (prefix sums along each row, then
-    each row added to the table's row above), so the table is bit-identical to it, for all
-    channels at once (``cv2.integral`` takes at most 4).  The prefix sums along the rows are
-    one sequential ``add.accumulate``; the rows are added one by one (an accumulate down the
-    columns of this layout is slower than the loop).
-    """
-    o = out[1:, 1:]
-    np.add.accumulate(o, axis=1, out=o)
-    for y in range(1, o.shape[0]):
-        np.add(o[y - 1], o[y], out=o[y])
+def _integral_planes(planes, out: np.ndarray) -> np.ndarray:
+    """Summed-area tables of the (bh, bw) float32 ``planes``, written into ``out``
+    (len(planes), bh + 1, bw + 1) float64, one ``cv2.integral`` a plane (channel first: each
+    table is one contiguous image, and the box means read all channels at one index)."""
+    for k, plane in enumerate(planes):
+        cv2.integral(plane, sum=out[k], sdepth=cv2.CV_64F)
     return out
 
 
 def _integral(block: np.ndarray) -> np.ndarray:
-    """Summed-area table (bh + 1, bw + 1, C) float64 of a (bh, bw, C) float32 block image
-    (equal to ``cv2.integral(block, sdepth=cv2.CV_64F)`` channel by channel)."""
+    """Summed-area table (C, bh + 1, bw + 1) float64 of a (bh, bw, C) float32 block image
+    (``cv2.integral(block[..., k], sdepth=cv2.CV_64F)`` for each channel k)."""
     bh, bw, nc = block.shape
-    out = np.zeros((bh + 1, bw + 1, nc), np.float64)
-    out[1:, 1:] = block
-    return _integral_into(out)
+    out = np.empty((nc, bh + 1, bw + 1), np.float64)
+    return _integral_planes([np.ascontiguousarray(block[..., k]) for k in range(nc)], out)
 
 
 @functools.lru_cache(maxsize=16)
 def _box_index(bh: int, bw: int, k: int, step: int, off: int, gr: int, gc: int):
     """Flat corner indices (4, gr·gc) into the (bh + 1)·(bw + 1) summed-area table of the
-    k × k block windows of :func:`_box_means`, and their inside areas (gr·gc, 1) float64."""
+    k × k block windows of :func:`_box_means`, and their inside areas (gr·gc,) float64."""
     r0 = off + step * np.arange(gr)
     c0 = off + step * np.arange(gc)
     r1, c1 = np.clip(r0 + k, 0, bh), np.clip(c0 + k, 0, bw)
@@ -123,7 +115,7 @@ def _box_index(bh: int, bw: int, k: int, step: int, off: int, gr: int, gc: int):
                         (r0[:, None] * W + c1[None, :]).ravel(),
                         (r1[:, None] * W + c0[None, :]).ravel(),
                         (r0[:, None] * W + c0[None, :]).ravel()])
-    n = ((r1 - r0)[:, None] * (c1 - c0)[None, :]).reshape(-1, 1)
+    n = ((r1 - r0)[:, None] * (c1 - c0)[None, :]).reshape(-1)
     area = np.maximum(n, 1).astype(np.float64)
     corners.setflags(write=False)
     area.setflags(write=False)
@@ -132,26 +124,28 @@ def _box_index(bh: int, bw: int, k: int, step: int, off: int, gr: int, gc: int):
 
 def _box_means(cs: np.ndarray, k: int, step: int, off: int, gr: int, gc: int):
     """Means (gr·gc, C) over k × k block windows starting at block (off + step·i,
-    off + step·j) (row-major over (i, j)), from the summed-area table ``cs`` of the block
-    image; windows partly outside the image are averaged over their inside part."""
-    bh, bw, nc = cs.shape[0] - 1, cs.shape[1] - 1, cs.shape[2]
+    off + step·j) (row-major over (i, j)), from the summed-area tables ``cs`` (C, bh + 1,
+    bw + 1) of the block image's channels; windows partly outside the image are averaged over
+    their inside part.  (A transposed view: each channel's column is contiguous.)"""
+    nc, bh, bw = cs.shape[0], cs.shape[1] - 1, cs.shape[2] - 1
     (ia, ib, ic, id_), area = _box_index(bh, bw, k, step, off, gr, gc)
-    flat = cs.reshape(-1, nc)
-    s = flat[ia] - flat[ib]
-    s -= flat[ic]
-    s += flat[id_]
+    flat = cs.reshape(nc, -1)
+    s = flat[:, ia] - flat[:, ib]
+    s -= flat[:, ic]
+    s += flat[:, id_]
     s /= area
-    return s
+    return s.T
 
 
 @functools.lru_cache(maxsize=8)
 def _block_index(h: int, w: int) -> tuple[np.ndarray, int, int]:
-    """10 × the flat 3 × 3 block index of every pixel of the cropped image (bh·bw blocks):
-    added to a pixel's LBP code (0..9), its bin in the per-block histograms."""
+    """The flat 3 × 3 block index of every pixel of the cropped image (bh·bw blocks): with
+    a pixel's LBP code (0..9) times bh·bw added, its bin in the per-block histograms
+    (channel first: the histogram's bins are ten (bh, bw) planes)."""
     bh, bw = h // BLOCK, w // BLOCK
     rr = np.arange(bh * BLOCK) // BLOCK
     cc = np.arange(bw * BLOCK) // BLOCK
-    idx = ((rr[:, None] * bw + cc[None, :]) * 10).astype(np.intp)
+    idx = (rr[:, None] * bw + cc[None, :]).astype(np.intp)
     idx.setflags(write=False)
     return idx, bh, bw
 
@@ -206,20 +200,20 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
     band1 = cv2.absdiff(g07, g15)  # fine band: strands and sensor noise
     band2 = cv2.absdiff(g15, g30)  # mid band: strands, edges; little noise
     codes = _lbp8(gray)
-    bidx10, bh, bw = _block_index(h, w)
+    bidx, bh, bw = _block_index(h, w)
     hc, wc = bh * BLOCK, bw * BLOCK
-    # the block image (bh, bw, 21): 11 maps' 3 x 3 block means (float32, as INTER_AREA
-    # computes them) and the 10-bin LBP histogram of each block, written straight into the
-    # buffer of its summed-area table (float64)
+    # the block image: 11 maps' 3 x 3 block means (float32, as INTER_AREA computes them) and
+    # the 10-bin LBP histogram of each block, channel first, then each channel's summed-area
+    # table (float64)
     maps = (gf, cv2.multiply(gf, gf), o1, o2, sat, cv2.multiply(gx, gx), cv2.multiply(gy, gy),
             cv2.multiply(gx, gy), hp, band1, band2)
-    cs = np.zeros((bh + 1, bw + 1, len(maps) + 10), np.float64)
-    cs[1:, 1:, :len(maps)] = cv2.merge(
-        [cv2.resize(x[:hc, :wc], (bw, bh), interpolation=cv2.INTER_AREA) for x in maps])
-    lbp_hist = np.bincount((bidx10 + codes[:hc, :wc]).ravel(), minlength=bh * bw * 10)
-    cs[1:, 1:, len(maps):] = (lbp_hist.reshape(bh, bw, 10).astype(np.float32)
-                              / np.float32(BLOCK * BLOCK))
-    _integral_into(cs)
+    planes = [cv2.resize(x[:hc, :wc], (bw, bh), interpolation=cv2.INTER_AREA) for x in maps]
+    nb = bh * bw
+    lbp_hist = np.bincount((codes[:hc, :wc].astype(np.intp) * nb + bidx).ravel(),
+                           minlength=10 * nb)
+    lbp_hist = lbp_hist.reshape(10, bh, bw).astype(np.float32) / np.float32(BLOCK * BLOCK)
+    cs = _integral_planes([*planes, *lbp_hist],
+                          np.empty((len(maps) + 10, bh + 1, bw + 1), np.float64))
     kb, sb = M // BLOCK, S // BLOCK
     P = _box_means(cs, kb, sb, 0, gr, gc)
     # context window: 36 x 36 centred on the patch (blocks -4 .. +8 around the patch's first)
@@ -237,8 +231,8 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
     pm, ps, po1, po2, psat, pe, pcoh, pphi2, ptex = stats(P)
     # frame statistics over the patches: noise floor of the texture bands (their lower
     # quartile: smooth sky and surfaces) and the grey level's median and spread
-    # (one percentile call over the three columns: each column's as if alone)
-    qs = np.percentile(np.column_stack([P[:, 9], P[:, 10], pm]), [25, 50, 75], axis=0)
+    # (the three columns' quartiles from one sort)
+    qs = _quartiles(np.column_stack([P[:, 9], P[:, 10], pm]))
     nb1, nb2 = float(qs[0, 0]), float(qs[0, 1])
     q1, fmed, q3 = qs[:, 2]
     fiqr = float(q3 - q1)
@@ -295,6 +289,24 @@ def image_features(image: np.ndarray) -> tuple[np.ndarray, dict]:
         feats[:, k] = col
     along = np.column_stack([-np.sin(best_ang), np.cos(best_ang)])  # ridge direction (du, dv)
     return feats, {"ridge_dir": along, "gray": gray}
+
+
+def _quartiles(X: np.ndarray) -> np.ndarray:
+    """(3, C) lower quartile, median and upper quartile of each column of X (n, C): equal to
+    ``np.percentile(X, [25, 50, 75], axis=0)`` (its default linear interpolation, computed
+    as NumPy computes it), from one sort instead of its partitions."""
+    S = np.sort(X, axis=0)
+    n = S.shape[0]
+    out = np.empty((3, S.shape[1]), S.dtype)
+    for k, q in enumerate((0.25, 0.5, 0.75)):
+        v = (n - 1) * q
+        lo = int(math.floor(v))
+        t = v - lo
+        a, b = S[lo], S[min(lo + 1, n - 1)]
+        d = b - a
+        # NumPy's lerp: from the lower value below the middle, from the upper one above it
+        out[k] = b - d * (1 - t) if t >= 0.5 else a + d * t
+    return out
 
 
 @functools.lru_cache(maxsize=2)
