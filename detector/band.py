@@ -310,7 +310,7 @@ def _grow_band(pts, point, direction, p: BandParams) -> np.ndarray:
     o = np.sort(off[cand])
     start = int(np.argmin(np.abs(o)))
     # the group reaches from the last gap > gap_px below ``start`` to the first one above
-    breaks = np.flatnonzero(np.diff(o) > p.gap_px)  # gap between o[b] and o[b + 1]
+    breaks = np.flatnonzero(o[1:] - o[:-1] > p.gap_px)  # gap between o[b] and o[b + 1]
     k = int(np.searchsorted(breaks, start))
     lo = int(breaks[k - 1]) + 1 if k > 0 else 0
     hi = int(breaks[k]) if k < len(breaks) else len(o) - 1
@@ -345,7 +345,9 @@ def _slices(pts, w, band, point, direction, p: BandParams, shape, ignore, m: flo
     # the cross-section widened by one patch, at the slice's middle and one patch either way
     dt = np.array([-m, 0.0, m])
     tq = (ts[None, :, None] + dt[None, None, :])  # (1, ns, 3)
-    oq = np.stack([lo - m, hi + m])[:, :, None]  # (2, ns, 1)
+    oq = np.empty((2, len(lo), 1))  # (2, ns, 1)
+    np.subtract(lo, m, out=oq[0, :, 0])
+    np.add(hi, m, out=oq[1, :, 0])
     u = point[0] + tq * direction[0] + oq * n[0]
     v = point[1] + tq * direction[1] + oq * n[1]
     inside = (u >= 0) & (u <= wd - 1) & (v >= 0) & (v <= h - 1)
@@ -712,7 +714,7 @@ def _consistent_runs(pts, w, band, point, direction, p: BandParams) -> np.ndarra
     o = (pts[idx] - point) @ _normal(direction)
     order = np.argsort(t)
     ts, os_, ws = t[order], o[order], w[idx][order]
-    cut = np.flatnonzero(np.diff(ts) > p.run_gap_px) + 1
+    cut = np.flatnonzero(ts[1:] - ts[:-1] > p.run_gap_px) + 1
     if not len(cut):
         return band
     runs = np.split(np.arange(len(ts)), cut)
@@ -731,8 +733,8 @@ def _consistent_runs(pts, w, band, point, direction, p: BandParams) -> np.ndarra
         tm = np.bincount(sl, weights=tt, minlength=n)[used] / np.bincount(sl, minlength=n)[used]
         return tm, 0.5 * (lo[used] + hi[used]), np.bincount(sl, weights=ww, minlength=n)[used]
     tm, mm, wm = midline(a)
-    a0, a1 = _robust_wls(tm, mm, wm) if len(tm) >= 2 and np.ptp(tm) > 2 * p.slice_px \
-        else (float(np.average(mm, weights=wm)), 0.0)
+    a0, a1 = _robust_wls(tm, mm, wm) if len(tm) >= 2 and _ptp(tm) > 2 * p.slice_px \
+        else (_average(mm, wm), 0.0)
     keep = np.zeros(len(ts), dtype=bool)
     keep[a] = True
     t_lo, t_hi = ts[a].min(), ts[a].max()
@@ -759,10 +761,10 @@ def _split_candidates(cands, pts, wts, p: BandParams, shape, ignore, m):
         _, point, direction, band, *_ = c
         idx = np.flatnonzero(band)
         off = (pts[idx] - point) @ _normal(direction)
-        if len(idx) < 6 or np.ptp(off) < p.split_min_extent_px:
+        if len(idx) < 6 or _ptp(off) < p.split_min_extent_px:
             continue
         o = np.sort(off)
-        gaps = np.diff(o)
+        gaps = o[1:] - o[:-1]
         g = int(np.argmax(gaps))
         if gaps[g] < p.split_gap_px:
             continue
