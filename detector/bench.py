@@ -54,16 +54,27 @@ def reference_patch_labels(det, image, svc) -> np.ndarray:
 
 
 def _time(fn, frames, repeat: int) -> float:
-    best = np.inf
+    """Best of ``repeat`` passes of ``fn`` over ``frames``, seconds per frame."""
+    return _time_interleaved({"_": (fn, frames)}, repeat)["_"]
+
+
+def _time_interleaved(paths: dict, repeat: int) -> dict:
+    """Seconds per frame of each path ``{name: (fn, frames)}``: the best of ``repeat``
+    passes over its frames, the paths taking turns pass by pass (round 1: every path once,
+    then round 2...).  On a shared host whose speed drifts or stalls for a second or two,
+    every path then sees the same stretches of time, and a pass caught in a stall is the
+    one the best leaves out."""
+    best = dict.fromkeys(paths, np.inf)
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        for f in frames:
-            fn(f)
-        best = min(best, time.perf_counter() - t0)
-    return best / len(frames)
+        for name, (fn, frames) in paths.items():
+            t0 = time.perf_counter()
+            for f in frames:
+                fn(f)
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return {name: best[name] / len(paths[name][1]) for name in paths}
 
 
-def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int = 5,
+def run_bench(frames, det, *, rng=None, repeat: int = 5, reference_frames: int = 5,
               others: dict | None = None) -> dict:
     """Time the three paths on ``frames`` (arrays, or (array, label) pairs), and the
     detectors ``others`` ({name: detector}) on the same frames as given (colour ones in
@@ -73,7 +84,9 @@ def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int =
     patch_label_agreement (fraction of grid patches where fast and reference labels agree),
     size, and ``table`` (a small text table). The reference (slow) path runs on the first
     ``reference_frames`` frames only; fps figures are per-frame means of the best of
-    ``repeat`` runs.
+    ``repeat`` passes over the frames, the fast path, Hough and ``others`` taking turns
+    pass by pass (:func:`_time_interleaved`), so that their multiples compare them over the
+    same stretches of the host's time.
     """
     import cv2
     from threadpoolctl import threadpool_limits
@@ -96,7 +109,6 @@ def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int =
             def fast(im):
                 det.detect(im, rng=int(seeds[next(it) % len(seeds)]))
 
-            t_fast = _time(fast, imgs, repeat)
             ref_imgs = imgs[: max(1, reference_frames)]
             t_ref = _time(lambda im: reference_patch_labels(det, im, svc), ref_imgs, 1)
             agree = []
@@ -109,12 +121,14 @@ def run_bench(frames, det, *, rng=None, repeat: int = 3, reference_frames: int =
                 edges = cv2.Canny(im, 50, 150)
                 cv2.HoughLines(edges, 1, np.pi / 180, 80)
 
-            t_hough = _time(hough, imgs, repeat)
-            t_others = {}
+            paths = {"fast": (fast, imgs), "hough": (hough, imgs)}
             for name, other in (others or {}).items():
                 for im in raw[:2]:
-                    other.detect(im)
-                t_others[name] = _time(other.detect, raw, repeat)
+                    other.detect(im)  # warm its caches
+                paths[("other", name)] = (other.detect, raw)
+            times = _time_interleaved(paths, repeat)
+            t_fast, t_hough = times["fast"], times["hough"]
+            t_others = {name: times[("other", name)] for name in (others or {})}
     finally:
         cv2.setNumThreads(old_threads)
     out = {
