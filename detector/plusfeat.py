@@ -90,7 +90,9 @@ def _integral_planes(planes, out: np.ndarray) -> np.ndarray:
     (len(planes), bh + 1, bw + 1) float64, one ``cv2.integral`` a plane (channel first: each
     table is one contiguous image, and the box means read all channels at one index)."""
     for k, plane in enumerate(planes):
-        cv2.integral(plane, sum=out[k], sdepth=cv2.CV_64F)
+        got = cv2.integral(plane, sum=out[k], sdepth=cv2.CV_64F)
+        if not np.shares_memory(got, out[k]):  # a binding that returns a new array instead
+            out[k] = got
     return out
 
 
