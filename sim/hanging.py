@@ -49,6 +49,20 @@ The figures and where they come from (docs/world.md "The hanging robot"):
   wind's drive at f that gives the free amplitude.  So the arm that pushes on the wire or
   clamps it changes the wire's motion as a real grasp does (it loads the wave), and a calm
   wire still gives a little under the arm.
+- **The wire's contacts**: steel rollers on an aluminium-clad wire are stiff; MuJoCo's default
+  contact (a time constant of 0.02 s) is slower than the wire's 12 to 81 Hz vibration, and the
+  vibrating wire passed up to 6 mm into the groove's rollers.  The wire's contacts take the
+  stiffest contact the 2 ms step integrates stably, a time constant of two steps (MuJoCo's
+  documented lower bound), and the wire's geom sets them (its priority).
+- **The clamp is self-locking**: a line robot's gripper carries the robot once its other arm lets
+  go, and holds it when the power fails, so its jaw is driven through a worm or a lead screw that
+  the load cannot back-drive (a worm whose lead angle is below its friction angle).  The lever
+  cannot be pushed open past where the drive holds it: the hinge's lower limit follows the lever
+  while it closes and the drive's target while it opens (:meth:`HangingRobot.lock_clamp`), as
+  stiff as the wire's contacts.  The drive squeezes the wire with the hanging robot's weight at
+  the roller (``clamp_squeeze_nm``, 15.2 N m on the 45 mm lever: the arm that grasps must be
+  able to carry the robot), the still world's servo scaled to it (the same closing speed).
+  The still world's clamp is the plain 3 N m servo: nothing loads it there (docs/world.md).
 - **The IMU** on the chassis (:class:`Imu`): a MEMS gyro and accelerometer with the noise
   densities of the InvenSense MPU-6050's datasheet (0.005 deg/s/sqrt(Hz), 400 ug/sqrt(Hz))
   over a 10 Hz bandwidth, roll and pitch from an attitude filter with 0.1 deg of noise.
@@ -67,7 +81,7 @@ import mujoco
 import numpy as np
 
 from .line import GW_DIAMETER_MM
-from .scene import WIRE_HEIGHT_M
+from .scene import ARM_PREFIX, WIRE_HEIGHT_M
 
 __all__ = [
     "COM_BELOW_WIRE_M",
@@ -231,10 +245,48 @@ class HangingRobot:
         self.wire_qadr = int(model.jnt_qposadr[self.wire_joint])
         self.wire_dof = int(model.jnt_dofadr[self.wire_joint])
         self.wire_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "wire")
+        self._stiff_wire_contacts()
+        self._self_locking_clamp()
         self._drive_n = 0.0
         self.wind: Wind | None = None
         self.vibration: Vibration | None = None
         self.wheels_x_m = 0.0
+
+    def _stiff_wire_contacts(self) -> None:
+        """The wire's contacts with a time constant of two physics steps (module docstring)."""
+        m = self.model
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "wire_collision")
+        m.geom_solref[g] = [2 * m.opt.timestep, 1.0]
+        m.geom_priority[g] = int(m.geom_priority.max()) + 1
+
+    def _self_locking_clamp(self) -> None:
+        """The clamp's worm (module docstring): the drive scaled to squeeze with the hanging
+        robot's weight at the roller, the hinge's lower limit as stiff as the wire's contacts
+        (it is moved to where the drive holds the lever at every physics step, :meth:`drive`)."""
+        m = self.model
+        name = ARM_PREFIX + "clamp"
+        self.clamp_joint = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        self.clamp_qadr = int(m.jnt_qposadr[self.clamp_joint])
+        self.clamp_actuator = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        self._clamp_open_rad = float(m.jnt_range[self.clamp_joint, 0])
+        roller = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, ARM_PREFIX + "clamp_jaw_roller")
+        arm = [b for b in range(m.nbody) if m.body(b).name.startswith(ARM_PREFIX)]
+        weight_n = (ROBOT_MASS_KG + float(m.body_mass[arm].sum())) * G
+        self.clamp_squeeze_nm = weight_n * float(np.linalg.norm(m.geom_pos[roller]))
+        a = self.clamp_actuator
+        scale = self.clamp_squeeze_nm / float(m.actuator_forcerange[a, 1])
+        m.actuator_forcerange[a] *= scale
+        m.actuator_gainprm[a, 0] *= scale
+        m.actuator_biasprm[a, 1] *= scale
+        m.jnt_solref[self.clamp_joint] = [2 * m.opt.timestep, 1.0]
+        m.jnt_solimp[self.clamp_joint] = [0.9999, 0.9999, 0.001, 0.5, 2.0]
+
+    def lock_clamp(self, data: mujoco.MjData) -> None:
+        """The worm for the next physics step: the lever may close (the drive turns the worm)
+        and open as far as the drive's target, but the load cannot open it further."""
+        r = self.model.jnt_range[self.clamp_joint]
+        held = max(float(r[0]), float(data.qpos[self.clamp_qadr]))
+        r[0] = max(self._clamp_open_rad, min(held, float(data.ctrl[self.clamp_actuator])))
 
     def draw(self, rng: np.random.Generator, wind_mps: float | None, gw_catenary_m: float,
              node_distance_m: float, direction_deg: float | None = None) -> dict:
@@ -291,6 +343,7 @@ class HangingRobot:
         k_wire = mass * omega ** 2 if v.amplitude_m > 0 else tension / node_distance_m
         c_wire = 2 * math.sqrt(tension * m_l)
         m.body_mass[self.wire_body] = mass
+        m.jnt_range[self.clamp_joint, 0] = self._clamp_open_rad  # the worm: open at the start
         m.jnt_stiffness[self.wire_joint] = k_wire
         m.dof_damping[self.wire_dof] = c_wire
         self._drive_n = c_wire * omega * v.amplitude_m
@@ -314,7 +367,8 @@ class HangingRobot:
         self.model.opt.wind[:] = self.wind.vector()
 
     def drive(self, data: mujoco.MjData, t: float) -> None:
-        """The wind's drive on the wire for the physics step from ``t``."""
+        """The wind's drive on the wire for the physics step from ``t``, and the clamp's worm."""
+        self.lock_clamp(data)
         v = self.vibration
         data.qfrc_applied[self.wire_dof] = self._drive_n * math.sin(
             2 * math.pi * v.frequency_hz * t + v.phase_rad)

@@ -219,3 +219,20 @@ def test_a_bad_latency_is_refused(plain_env, bad):
 def test_a_detector_without_detect_is_refused_before_the_episode(plain_env):
     with pytest.raises(TypeError, match=r"detect\(image\) method"):
         run_episode(plain_env, 101, detector=pathlib.Path("model.npz"))  # a path, not a model
+
+
+@pytest.mark.slow
+def test_a_vibrating_wire_is_grasped_and_held():
+    """The robot hanging on the wire, the wind across it: the wire at the grasp point vibrates
+    at 53 Hz with 7.5 mm of free amplitude (drawn by seed 1001).  The oracle-fed loop closes
+    the self-locking clamp on it and the env confirms the grasp by the still world's rule
+    (both jaws on the wire at the same instant, the clamp at its stop, the wire seated, 0.5 s).
+    Before the rollers' contacts were made stiff and the clamp self-locking, the wire passed
+    into the rollers and the clamp closed on nothing."""
+    env = gym.make(sim.ENV_ID, dynamics="hanging").unwrapped
+    try:
+        r = run_episode(env, 1001, images=False)
+    finally:
+        env.close()
+    assert r.start["vibration_amplitude_mm"] > 7.0 and r.start["vibration_hz"] > 50.0
+    assert r.success, (r.reason, r.transitions[-1])

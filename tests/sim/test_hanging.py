@@ -4,6 +4,7 @@ vibration, the IMU, the reset options."""
 import math
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -17,6 +18,7 @@ from sim.hanging import (
     aeolian,
     pendulum_estimate,
 )
+from sim.scene import ARM_PREFIX
 
 
 @pytest.fixture(scope="module")
@@ -119,6 +121,40 @@ def test_drawn_wind_is_within_the_working_range(env):
 def test_bad_wind_options_are_refused(env, options, needle):
     with pytest.raises(ValueError, match=needle):
         env.reset(seed=0, options=options)
+
+
+def test_the_clamp_is_self_locking_and_closes_at_the_still_worlds_speed(env):
+    """The worm: closed, the lever does not give (under a hundredth of a radian in 0.2 s) to
+    an opening torque of twice the hanging robot's weight on its 45 mm lever (30 N m, twice
+    what its drive can give), while it closes from open to 1.5 rad in the still world's 0.8 s
+    (the joint's 2 rad/s) and its drive opens it again as fast."""
+    m, d = env._maker.scene.model, env._maker.scene.data
+    k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, ARM_PREFIX + "clamp")
+    joint = m.actuator_trnid[k, 0]
+    q_adr, dof = m.jnt_qposadr[joint], m.jnt_dofadr[joint]
+    assert env._hanging.clamp_squeeze_nm == pytest.approx(15.2, abs=0.1)
+    env.reset(seed=11, options={"images": False, "wind_mps": 0.0})
+    act = np.zeros(env.action_space.shape, np.float32)
+
+    def steps_until(sign, done):
+        act[k] = sign
+        for n in range(1, 25):
+            env.step(act)
+            if done(d.qpos[q_adr]):
+                return n / env.metadata["render_fps"]
+        raise AssertionError("the clamp did not move")
+
+    assert 0.7 <= steps_until(1.0, lambda q: q >= 1.5) <= 0.95
+    act[k] = 0.0
+    *_, info = env.step(act)
+    q_closed = float(d.qpos[q_adr])
+    for _ in range(int(0.2 / m.opt.timestep)):
+        env._hanging.lock_clamp(d)
+        d.qfrc_applied[dof] = -30.0
+        mujoco.mj_step(m, d)
+    d.qfrc_applied[dof] = 0.0
+    assert abs(float(d.qpos[q_adr]) - q_closed) < 0.01
+    assert steps_until(-1.0, lambda q: q <= 0.05) <= 0.95
 
 
 def test_aeolian_vibration_follows_the_strouhal_rule():
