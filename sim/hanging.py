@@ -53,7 +53,8 @@ The figures and where they come from (docs/world.md "The hanging robot"):
   contact (a time constant of 0.02 s) is slower than the wire's 12 to 81 Hz vibration, and the
   vibrating wire passed up to 6 mm into the groove's rollers.  The wire's contacts take the
   stiffest contact the 2 ms step integrates stably, a time constant of two steps (MuJoCo's
-  documented lower bound), and the wire's geom sets them (its priority).
+  documented lower bound), and the wire's geom sets them (its priority).  That is a contact of
+  about 40 Hz: a wire driven at 60 Hz and more still sinks into the rollers at moments.
 - **The clamp is self-locking**: a line robot's gripper carries the robot once its other arm lets
   go, and holds it when the power fails, so its jaw is driven through a worm or a lead screw that
   the load cannot back-drive (a worm whose lead angle is below its friction angle).  The lever
