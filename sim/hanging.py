@@ -271,8 +271,7 @@ class HangingRobot:
         self.clamp_actuator = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
         self._clamp_open_rad = float(m.jnt_range[self.clamp_joint, 0])
         roller = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, ARM_PREFIX + "clamp_jaw_roller")
-        arm = [b for b in range(m.nbody) if m.body(b).name.startswith(ARM_PREFIX)]
-        weight_n = (ROBOT_MASS_KG + float(m.body_mass[arm].sum())) * G
+        weight_n = self._hanging_mass_kg() * G
         self.clamp_squeeze_nm = weight_n * float(np.linalg.norm(m.geom_pos[roller]))
         a = self.clamp_actuator
         scale = self.clamp_squeeze_nm / float(m.actuator_forcerange[a, 1])
@@ -281,6 +280,13 @@ class HangingRobot:
         m.actuator_biasprm[a, 1] *= scale
         m.jnt_solref[self.clamp_joint] = [2 * m.opt.timestep, 1.0]
         m.jnt_solimp[self.clamp_joint] = [0.9999, 0.9999, 0.001, 0.5, 2.0]
+
+    def _hanging_mass_kg(self) -> float:
+        """The whole robot's mass: the carrier's own (:data:`ROBOT_MASS_KG`) and every body
+        that hangs from it (the arm's links)."""
+        m = self.model
+        below = (m.body_rootid == self.carrier) & (np.arange(m.nbody) != self.carrier)
+        return ROBOT_MASS_KG + float(m.body_mass[below].sum())
 
     def lock_clamp(self, data: mujoco.MjData) -> None:
         """The worm for the next physics step: the lever may close (the drive turns the worm)
@@ -389,7 +395,7 @@ class HangingRobot:
         col = np.zeros(m.nv)
         mujoco.mj_mulM(m, data, col, e)
         inertia = float(col[m.jnt_dofadr[self.roll_joint]])
-        mass = float(m.body_mass[m.body_rootid == self.carrier].sum())
+        mass = self._hanging_mass_kg()
         below = float(WIRE_HEIGHT_M - data.subtree_com[self.carrier][2])
         k = mass * G * below
         return {"roll_inertia_kgm2": inertia, "hanging_mass_kg": mass,

@@ -68,6 +68,11 @@ def _period_s(x: np.ndarray, dt: float) -> float:
     return float(2 * np.diff(idx).mean() * dt) if len(idx) >= 3 else float("nan")
 
 
+def _half_swing(x: np.ndarray, period_s: float, dt: float) -> float:
+    """Half the trace's peak to peak over its first two periods (deg)."""
+    return float(np.ptp(x[: int(2 * period_s / dt) + 1]) / 2)
+
+
 def swing_figures(seeds: int = 5, seed: int = 0, winds: tuple[float, ...] = DEFAULT_WINDS,
                   progress: bool = True) -> dict:
     """The figures (see the module docstring) and the traces of the first seed."""
@@ -87,10 +92,8 @@ def swing_figures(seeds: int = 5, seed: int = 0, winds: tuple[float, ...] = DEFA
             after = moved[int(MOVE_S / dt) + 1:]
             row = {"seed": s, "period_estimate_s": h["roll_period_estimate_s"],
                    "period_s": _period_s(calm, dt),
-                   "letgo_amplitude_deg": float(np.ptp(calm[: int(2 * h["roll_period_estimate_s"]
-                                                                / dt) + 1]) / 2),
-                   "move_amplitude_deg": float(np.ptp(after[: int(2 * h["roll_period_estimate_s"]
-                                                                 / dt) + 1]) / 2),
+                   "letgo_amplitude_deg": _half_swing(calm, h["roll_period_estimate_s"], dt),
+                   "move_amplitude_deg": _half_swing(after, h["roll_period_estimate_s"], dt),
                    "com_below_wire_m": below, "rest_roll_deg": rest, "wind": {}}
             if s == seed:
                 traces["let go, calm"] = calm.tolist()
