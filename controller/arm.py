@@ -78,10 +78,15 @@ def qpos_adr_from_mjmodel(mjmodel: mujoco.MjModel, prefix: str = "") -> np.ndarr
     return np.array(adr, dtype=int)
 
 
-def _se3_from_pos_quat(pos: np.ndarray, quat_wxyz: np.ndarray) -> pin.SE3:
+def rotation_from_quat(quat_wxyz) -> np.ndarray:
+    """The 3x3 rotation of a unit quaternion (w, x, y, z), MuJoCo's order."""
     rot = np.zeros(9)
     mujoco.mju_quat2Mat(rot, np.asarray(quat_wxyz, dtype=float))
-    return pin.SE3(rot.reshape(3, 3), np.asarray(pos, dtype=float).copy())
+    return rot.reshape(3, 3)
+
+
+def _se3_from_pos_quat(pos: np.ndarray, quat_wxyz: np.ndarray) -> pin.SE3:
+    return pin.SE3(rotation_from_quat(quat_wxyz), np.asarray(pos, dtype=float).copy())
 
 
 class ArmModel:

@@ -16,7 +16,10 @@ measurement) the arm stands still; ALIGN or APPROACH that stop making progress e
 The servo runs in feature space: the task Jacobian is the interaction matrix of (λ, θ, d)
 (:mod:`controller.servo`) times the camera's frame Jacobian (Pinocchio, LOCAL, CV convention),
 plus two rows that keep the optical axis at its start direction (the wire stays parallel to
-the image plane, as a seated wire must), solved by damped least squares within the joint
+the image plane, as a seated wire must; when the arm's base can pitch, as a hanging robot's
+chassis does, the start direction is held against the base's pitch from the IMU: the wire does
+not pitch with it, and a groove pitched against the wire seats it on one roller), solved by
+damped least squares within the joint
 position and velocity limits (:mod:`controller.ik`).  A joint can also be stopped well inside
 its range by a stop the arm model does not know (the palm against the forearm): the controller
 integrates the velocities it sends into the commanded position, and a joint that falls
@@ -210,6 +213,9 @@ class GraspController:
     blocked_lag_rad: float = 0.06
     blocked_hold_rad: float = 0.02  # a blocked joint's command is drawn back to this far ahead
     blocked_release_rad: float = 0.01  # ... and it is free again once it lags less than this
+    # The arm's base's orientation on a chassis that can pitch (3x3, the chassis's frame from
+    # the base's; a hanging robot's ``info["arm_mount_quat"]``); None: a base that does not.
+    base_mount: np.ndarray | None = None
     transitions: list[Transition] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -235,6 +241,8 @@ class GraspController:
         self._blocked = np.zeros(len(self._servo), dtype=int)  # +1/-1: stopped that way
         self._clamp = self.arm.q_index["clamp"]
         self._f = self.arm.intrinsics.f
+        self._pitch0: float | None = None  # the base's pitch at the start (rad)
+        self._unpitch = np.eye(3)  # the base's pitch since the start undone (base frame)
 
     @property
     def retries(self) -> int:
@@ -326,8 +334,24 @@ class GraspController:
         return t - self._align_best[1] > self.align_stall_s
 
     def _start_axis(self, q: np.ndarray) -> np.ndarray:
-        """The start direction of the optical axis, in the current camera frame (CV)."""
-        return self.arm.T_world_camera_cv(q).rotation.T @ self._R0[:, 2]
+        """The start direction of the optical axis, in the current camera frame (CV), the base's
+        pitch since the start undone (:meth:`_follow_base`)."""
+        return self.arm.T_world_camera_cv(q).rotation.T @ (self._unpitch @ self._R0[:, 2])
+
+    def _follow_base(self, pitch_rad: float | None) -> None:
+        """The rotation, in the base's frame, that undoes the base's pitch since the first
+        call: M^T Ry(pitch0 - pitch) M, M the base's mounting on the chassis (the IMU's pitch
+        is about the chassis's y axis).  Only the pitch: a roll about the wire carries the
+        camera around the wire's own axis, which leaves the wire parallel to the groove."""
+        if pitch_rad is None or self.base_mount is None:
+            return
+        if self._pitch0 is None:
+            self._pitch0 = float(pitch_rad)
+        a = self._pitch0 - float(pitch_rad)
+        c, s = np.cos(a), np.sin(a)
+        Ry = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+        M = np.asarray(self.base_mount, dtype=float)
+        self._unpitch = M.T @ Ry @ M
 
     def _search_qdot(self, q: np.ndarray) -> np.ndarray:
         """Back off ``search_backoff_m`` along the start axis, then sweep sideways along the
@@ -372,15 +396,18 @@ class GraspController:
         v = -np.asarray(self.gains) * np.concatenate([scale[:, 0] * e, -tilt])
         return self._solve(q, Js, v)
 
-    def act(self, q: np.ndarray, f: Features, t: float) -> np.ndarray:
+    def act(self, q: np.ndarray, f: Features, t: float,
+            base_pitch_rad: float | None = None) -> np.ndarray:
         """Joint velocities for this frame (the clamp's included), and state updates.
 
         ``f.depth_m`` nan means the depth is unknown (no rangefinder sees the wire): the servo
         then holds the depth, with ``nominal_depth_m`` in the interaction matrix.  The
         velocities are taken to be applied for ``dt`` (they are integrated into the commanded
-        position that tells a blocked joint).
+        position that tells a blocked joint).  ``base_pitch_rad``: the chassis's pitch (the
+        IMU's) when the base can pitch (with ``base_mount``); None: a base that does not.
         """
         q = np.asarray(q, dtype=float)
+        self._follow_base(base_pitch_rad)
         self._track_commands(q)
         return self._commanded(self._act(q, f, t))
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from conventions import NO_WIRE_LAMBDA_PX, NO_WIRE_THETA_DEG, WIRE_RADIUS_M, theta_error_deg
 
-from .arm import ArmModel
+from .arm import ArmModel, rotation_from_quat
 from .grasp import CLOSED_ON_NOTHING, NOT_SEATED, Features, GraspController, GraspState
 from .tracking import LineTracker, TrackStatus
 
@@ -498,7 +498,10 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     config = dict(info.get("config", {}))
     ep_set = str(info.get("set", ""))
     dt = 1.0 / env.metadata["render_fps"]
-    ctl = GraspController(arm, env.seated_depth_m, dt=dt)
+    mount = info.get("arm_mount_quat")  # a base that can pitch: the robot hangs on the wire
+    ctl = GraspController(arm, env.seated_depth_m, dt=dt,
+                          base_mount=None if mount is None else rotation_from_quat(mount))
+    pitch_at = list(getattr(env, "imu_names", [])).index("pitch_rad") if mount else None
     source.reset(seed, dt, env, arm)
     steps = []
     t = 0.0
@@ -508,7 +511,8 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     try:
         while not (term or trunc):
             f, raw, seen = features(obs, info)
-            qdot = ctl.act(obs["qpos"].astype(float), f, t)
+            pitch = None if pitch_at is None else float(obs["imu"][pitch_at])
+            qdot = ctl.act(obs["qpos"].astype(float), f, t, base_pitch_rad=pitch)
             features.before_step()
             stats.add(f, raw, seen)
             obs, info, term, trunc, t, stop = _record_and_step(

@@ -58,7 +58,9 @@ the wire's aeolian vibration at the grasp point.  Then ``reset`` also takes ``wi
 mean wind at the robot, m/s; 0 is calm; omitted, drawn from calm to 10.7 m/s) and
 ``wind_direction_deg`` (where it blows, from the wire's axis; omitted, drawn); the observation
 adds ``imu`` (``imu_names``: roll and pitch, rad; gyro, rad/s; accelerometer, m/s²; with
-noise); ``info["hanging"]`` at reset has the episode's draws and the robot's pendulum estimate.
+noise); ``info["hanging"]`` at reset has the episode's draws and the robot's pendulum estimate,
+and ``info["arm_mount_quat"]`` the arm's base's orientation on the chassis (w, x, y, z: the
+frame whose roll and pitch the IMU reads), which a robot's calibration knows.
 In both dynamics ``info`` has ``wind_mps``, ``wind_speed_now_mps``, ``chassis_roll_deg``,
 ``chassis_pitch_deg`` and ``wire_offset_mm`` (the wire's displacement at the grasp point) at
 every step: zero in the fixed world, which refuses the wind options.  The hanging world's
@@ -461,8 +463,10 @@ class GroundWireGraspEnv(gym.Env):
         self._q_ref = d.qpos[self._qadr].copy()
         d.ctrl[:] = self._q_ref
         mujoco.mj_forward(m, d)
+        mount = {}
         if self._hanging is not None:
             hanging.update(self._hanging.pendulum(d))
+            mount = {"arm_mount_quat": self._hanging.arm_mount_quat(d, sc.arm_base_id)}
         self._t = 0.0
         self._held = 0.0
         self.last_timings = {}
@@ -473,7 +477,7 @@ class GroundWireGraspEnv(gym.Env):
         self._speeds = {}
         obs, oracle, camera = self._observe()
         info = {**oracle, "set": set_name, "start": start, "config": cfg.row(),
-                "camera": camera, "hanging": hanging, **self._motion_info()}
+                "camera": camera, "hanging": hanging, **mount, **self._motion_info()}
         return obs, info
 
     def step(self, action):
@@ -491,11 +495,14 @@ class GroundWireGraspEnv(gym.Env):
         d.ctrl[:] = self._q_ref
         # The grasp is judged at every physics step: the clamp closed on the wire, both jaws
         # touching it at the same instant and the wire seated, without a break for HOLD_S.
+        n = self._substeps
+        if self._hanging is not None:  # a finer step while the wire is at the gripper
+            n *= self._hanging.resolve(self._hanging.near_wire(d, self._seating()[0] / 1000))
         h = m.opt.timestep
         obstacle = False
         t0 = time.perf_counter()
         self._poses = [self._maker.camera_pose_cv()]
-        for k in range(self._substeps):
+        for k in range(n):
             if self._hanging is not None:
                 self._hanging.drive(d, self._t + k * h)
             mujoco.mj_step(m, d)

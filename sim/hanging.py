@@ -54,7 +54,11 @@ The figures and where they come from (docs/world.md "The hanging robot"):
   vibrating wire passed up to 6 mm into the groove's rollers.  The wire's contacts take the
   stiffest contact the 2 ms step integrates stably, a time constant of two steps (MuJoCo's
   documented lower bound), and the wire's geom sets them (its priority).  That is a contact of
-  about 40 Hz: a wire driven at 60 Hz and more still sinks into the rollers at moments.
+  about 40 Hz, too slow for a wire driven at 60 Hz and more, so while the wire is at the
+  gripper (the groove's seat within :data:`NEAR_WIRE_M` of the wire's axis, or the clamp off its
+  open stop) the physics step is divided by :data:`FINE_DIVISION` (0.5 ms, its contacts at
+  1 ms: a contact of about 160 Hz, twice the highest Strouhal frequency of the drawn winds),
+  :meth:`HangingRobot.resolve`.  Elsewhere the 2 ms step stands (nothing there is that fast).
 - **The clamp is self-locking**: a line robot's gripper carries the robot once its other arm lets
   go, and holds it when the power fails, so its jaw is driven through a worm or a lead screw that
   the load cannot back-drive (a worm whose lead angle is below its friction angle).  The lever
@@ -110,6 +114,9 @@ WIRE_HEIGHT_ABOVE_GROUND_M = 40.0
 TURBULENCE_I_REF = 0.16
 STROUHAL = 0.185
 AEOLIAN_WIND_MPS = (1.0, 7.0)
+FINE_DIVISION = 4  # the physics step is divided by this while the wire is at the gripper
+NEAR_WIRE_M = 0.03  # ... that is, the groove's seat this near the wire's axis
+CLAMP_OFF_STOP_RAD = 0.02  # ... or the clamp this far off its open stop
 IMU_GYRO_DENSITY = math.radians(0.005)  # rad/s per sqrt(Hz)
 IMU_ACCEL_DENSITY = 400e-6 * G  # m/s^2 per sqrt(Hz)
 IMU_BANDWIDTH_HZ = 10.0
@@ -246,8 +253,11 @@ class HangingRobot:
         self.wire_qadr = int(model.jnt_qposadr[self.wire_joint])
         self.wire_dof = int(model.jnt_dofadr[self.wire_joint])
         self.wire_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "wire")
+        self.wire_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "wire_collision")
+        self._coarse_step_s = float(model.opt.timestep)
         self._stiff_wire_contacts()
         self._self_locking_clamp()
+        self.division = 1  # the coarse step over the physics step now
         self._drive_n = 0.0
         self.wind: Wind | None = None
         self.vibration: Vibration | None = None
@@ -256,9 +266,28 @@ class HangingRobot:
     def _stiff_wire_contacts(self) -> None:
         """The wire's contacts with a time constant of two physics steps (module docstring)."""
         m = self.model
-        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "wire_collision")
-        m.geom_solref[g] = [2 * m.opt.timestep, 1.0]
-        m.geom_priority[g] = int(m.geom_priority.max()) + 1
+        m.geom_solref[self.wire_geom] = [2 * m.opt.timestep, 1.0]
+        m.geom_priority[self.wire_geom] = int(m.geom_priority.max()) + 1
+
+    def resolve(self, near_wire: bool) -> int:
+        """The physics step for the next control step (module docstring): the coarse step
+        divided by :data:`FINE_DIVISION` while the wire is at the gripper (``near_wire``), else
+        the coarse step, the wire's and the clamp's contacts at two steps either way.  Returns
+        how many physics steps make one coarse step."""
+        k = FINE_DIVISION if near_wire else 1
+        if k != self.division:
+            m = self.model
+            m.opt.timestep = self._coarse_step_s / k
+            m.geom_solref[self.wire_geom, 0] = 2 * m.opt.timestep
+            m.jnt_solref[self.clamp_joint, 0] = 2 * m.opt.timestep
+            self.division = k
+        return k
+
+    def near_wire(self, data: mujoco.MjData, seat_m: float) -> bool:
+        """The wire at the gripper: the groove's seat ``seat_m`` from the wire's axis is within
+        :data:`NEAR_WIRE_M`, or the clamp is off its open stop (closing, shut or opening)."""
+        clamp = float(data.qpos[self.clamp_qadr])
+        return seat_m < NEAR_WIRE_M or clamp > self._clamp_open_rad + CLAMP_OFF_STOP_RAD
 
     def _self_locking_clamp(self) -> None:
         """The clamp's worm (module docstring): the drive scaled to squeeze with the hanging
@@ -351,6 +380,7 @@ class HangingRobot:
         c_wire = 2 * math.sqrt(tension * m_l)
         m.body_mass[self.wire_body] = mass
         m.jnt_range[self.clamp_joint, 0] = self._clamp_open_rad  # the worm: open at the start
+        self.resolve(near_wire=False)
         m.jnt_stiffness[self.wire_joint] = k_wire
         m.dof_damping[self.wire_dof] = c_wire
         self._drive_n = c_wire * omega * v.amplitude_m
@@ -401,6 +431,15 @@ class HangingRobot:
         return {"roll_inertia_kgm2": inertia, "hanging_mass_kg": mass,
                 "com_below_wire_m": below, "roll_stiffness_nm_per_rad": k,
                 "roll_period_estimate_s": 2 * math.pi * math.sqrt(inertia / k)}
+
+    def arm_mount_quat(self, data: mujoco.MjData, arm_base: int) -> tuple[float, ...]:
+        """The arm's base's orientation on the chassis (the carrier's frame, whose roll and
+        pitch the IMU reads), a unit quaternion (w, x, y, z): what the robot's own calibration
+        of its arm's mounting knows."""
+        R = data.xmat[self.carrier].reshape(3, 3).T @ data.xmat[arm_base].reshape(3, 3)
+        q = np.empty(4)
+        mujoco.mju_mat2Quat(q, R.reshape(-1))
+        return tuple(float(x) for x in q)
 
     def roll_deg(self, data: mujoco.MjData) -> float:
         return math.degrees(float(data.qpos[self.roll_qadr]))

@@ -300,3 +300,36 @@ def test_a_state_change_that_must_act_at_once_acts_on_the_same_frame(arm):
     qdot = ctl.act(q_with_clamp(arm, arm.upper[clamp]), SEATED, DT)  # past the wire's stop
     assert ctl.state is GraspState.RETRY and ctl.failed_grasp == CLOSED_ON_NOTHING
     assert qdot[clamp] == arm.velocity_limit[clamp]  # that frame's command was CLOSE's
+
+
+def _angle_deg(a, b):
+    return float(np.degrees(np.arccos(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b),
+                                              -1.0, 1.0))))
+
+
+@pytest.mark.parametrize("mounted", [True, False])
+def test_the_optical_axis_is_held_against_the_bases_pitch(arm, mounted):
+    """A hanging robot's chassis pitches as the arm reaches out; the wire does not, and a groove
+    pitched against it seats it on one roller.  Fed the IMU's pitch (here 2 degrees since the
+    start, the base mounted turned 23 degrees on the chassis), the servo turns the optical axis
+    back by it, about the chassis's pitch axis; a base with no mounting given (the still world)
+    keeps the axis where it started in the arm's own frame."""
+    yaw = 0.4
+    mount = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0],
+                      [0.0, 0.0, 1.0]])
+    ctl = controller(arm, base_mount=mount if mounted else None)
+    q = arm.home_q.copy()
+    z0 = arm.T_world_camera_cv(q).rotation[:, 2]
+    aligning = Features(True, 0.0, 5.0, 0.2)  # 5 px off: ALIGN, at ALIGN's distance
+    pitch = np.radians(2.0)
+    ctl.act(q, aligning, 0.0, base_pitch_rad=0.0)
+    for k in range(1, 60):  # 3 s: the tilt rows settle as exp(-2 t)
+        q = q + ctl.act(q, aligning, k * DT, base_pitch_rad=pitch) * DT
+    assert ctl.state is GraspState.ALIGN
+    z = arm.T_world_camera_cv(q).rotation[:, 2]
+    c, s = np.cos(-pitch), np.sin(-pitch)
+    unpitched = mount.T @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]) @ mount @ z0
+    target = unpitched if mounted else z0
+    # within 0.3 degrees: the λ row, whose 5 px here never close, shares the joints with it
+    assert _angle_deg(z, target) < 0.3
+    assert _angle_deg(z, z0) == pytest.approx(2.0 if mounted else 0.0, abs=0.3)

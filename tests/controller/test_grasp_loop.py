@@ -222,17 +222,20 @@ def test_a_detector_without_detect_is_refused_before_the_episode(plain_env):
 
 
 @pytest.mark.slow
-def test_a_vibrating_wire_is_grasped_and_held():
+@pytest.mark.parametrize("seed, set_name, hz, mm",
+                         [(1001, None, 50.0, 7.0), (1045, "B", 70.0, 5.5)])
+def test_a_vibrating_wire_is_grasped_and_held(seed, set_name, hz, mm):
     """The robot hanging on the wire, the wind across it: the wire at the grasp point vibrates
-    at 53 Hz with 7.5 mm of free amplitude (drawn by seed 1001).  The oracle-fed loop closes
-    the self-locking clamp on it and the env confirms the grasp by the still world's rule
-    (both jaws on the wire at the same instant, the clamp at its stop, the wire seated, 0.5 s).
-    Before the rollers' contacts were made stiff and the clamp self-locking, the wire passed
-    into the rollers and the clamp closed on nothing."""
+    at 53 Hz with 7.5 mm of free amplitude (seed 1001), or at 71 Hz with 5.6 mm (seed 1045, set
+    B).  The oracle-fed loop closes the self-locking clamp on it and the env confirms the grasp
+    by the still world's rule (both jaws on the wire at the same instant, the clamp at its stop,
+    the wire seated, 0.5 s).  Before the rollers' contacts were made stiff and the clamp
+    self-locking, the wire passed into the rollers and the clamp closed on nothing on 1001; at
+    71 Hz it still did, three times, until the step was made finer at the gripper."""
     env = gym.make(sim.ENV_ID, dynamics="hanging").unwrapped
     try:
-        r = run_episode(env, 1001, images=False)
+        r = run_episode(env, seed, images=False, set_name=set_name)
     finally:
         env.close()
-    assert r.start["vibration_amplitude_mm"] > 7.0 and r.start["vibration_hz"] > 50.0
+    assert r.start["vibration_amplitude_mm"] > mm and r.start["vibration_hz"] > hz
     assert r.success, (r.reason, r.transitions[-1])

@@ -157,6 +157,38 @@ def test_the_clamp_is_self_locking_and_closes_at_the_still_worlds_speed(env):
     assert steps_until(-1.0, lambda q: q <= 0.05) <= 0.95
 
 
+def test_the_physics_step_is_finer_while_the_wire_is_at_the_gripper(env):
+    """A wire vibrating at up to 81 Hz needs a faster contact than the 2 ms step's (two steps,
+    about 40 Hz): once the clamp is off its open stop the step is 0.5 ms, the wire's and the
+    clamp's contacts at two of those, and the control step still 50 ms of simulated time; with
+    the clamp open again and the groove far from the wire, back to 2 ms."""
+    m, d = env._maker.scene.model, env._maker.scene.data
+    k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, ARM_PREFIX + "clamp")
+    q_adr = m.jnt_qposadr[m.actuator_trnid[k, 0]]
+    wire = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "wire_collision")
+    _, info = env.reset(seed=12, options={"images": False, "wind_mps": 0.0})
+    assert info["start"]["start_below_m"] > 0.2  # the seat more than 0.1 m from the wire
+    act = np.zeros(env.action_space.shape, np.float32)
+
+    def step():
+        t = env._t
+        env.step(act)
+        assert env._t - t == pytest.approx(1.0 / env.metadata["render_fps"])
+        return m.opt.timestep, m.geom_solref[wire, 0], m.jnt_solref[m.actuator_trnid[k, 0], 0]
+
+    assert step() == pytest.approx((0.002, 0.004, 0.004))
+    act[k] = 1.0
+    step()  # the clamp leaves its stop during this step
+    assert step() == pytest.approx((0.0005, 0.001, 0.001))
+    act[k] = -1.0
+    for _ in range(40):  # open again within 2 s
+        if d.qpos[q_adr] <= 0.01:
+            break
+        step()
+    act[k] = 0.0
+    assert step() == pytest.approx((0.002, 0.004, 0.004))
+
+
 def test_aeolian_vibration_follows_the_strouhal_rule():
     wind = Wind(4.0, math.pi / 2, 0)
     v = aeolian(wind, 1500.0, 0.6, 1.0, 0.0)
