@@ -496,8 +496,8 @@ class GroundWireGraspEnv(gym.Env):
         # The grasp is judged at every physics step: the clamp closed on the wire, both jaws
         # touching it at the same instant and the wire seated, without a break for HOLD_S.
         n = self._substeps
-        if self._hanging is not None:  # a finer step while the wire is at the gripper
-            n *= self._hanging.resolve(self._hanging.near_wire(d, self._seating()[0] / 1000))
+        if self._hanging is not None:  # a finer step while the clamp is at work
+            n *= self._hanging.resolve(self._hanging.clamp_at_work(d))
         h = m.opt.timestep
         obstacle = False
         t0 = time.perf_counter()

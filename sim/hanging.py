@@ -54,11 +54,14 @@ The figures and where they come from (docs/world.md "The hanging robot"):
   vibrating wire passed up to 6 mm into the groove's rollers.  The wire's contacts take the
   stiffest contact the 2 ms step integrates stably, a time constant of two steps (MuJoCo's
   documented lower bound), and the wire's geom sets them (its priority).  That is a contact of
-  about 40 Hz, too slow for a wire driven at 60 Hz and more, so while the wire is at the
-  gripper (the groove's seat within :data:`NEAR_WIRE_M` of the wire's axis, or the clamp off its
-  open stop) the physics step is divided by :data:`FINE_DIVISION` (0.5 ms, its contacts at
-  1 ms: a contact of about 160 Hz, twice the highest Strouhal frequency of the drawn winds),
-  :meth:`HangingRobot.resolve`.  Elsewhere the 2 ms step stands (nothing there is that fast).
+  about 40 Hz, too slow for a wire driven at 60 Hz and more: the clamp's lever passed through
+  such a wire as it closed.  So while the clamp is at work (off its open stop by
+  :data:`CLAMP_OFF_STOP_RAD`) the physics step is divided by :data:`FINE_DIVISION` (0.5 ms,
+  its contacts at 1 ms: a contact of about 160 Hz, twice the highest Strouhal frequency of the
+  drawn winds), :meth:`HangingRobot.resolve`.  The approach keeps the 2 ms step: the loop's
+  thresholds ("pressed in", the clamp's closed angle) were set with its contact's give, and
+  under the finer contact the approach stalled short of the seat on still wires
+  (docs/loop.md "The hanging robot").
 - **The clamp is self-locking**: a line robot's gripper carries the robot once its other arm lets
   go, and holds it when the power fails, so its jaw is driven through a worm or a lead screw that
   the load cannot back-drive (a worm whose lead angle is below its friction angle).  The lever
@@ -114,9 +117,8 @@ WIRE_HEIGHT_ABOVE_GROUND_M = 40.0
 TURBULENCE_I_REF = 0.16
 STROUHAL = 0.185
 AEOLIAN_WIND_MPS = (1.0, 7.0)
-FINE_DIVISION = 4  # the physics step is divided by this while the wire is at the gripper
-NEAR_WIRE_M = 0.03  # ... that is, the groove's seat this near the wire's axis
-CLAMP_OFF_STOP_RAD = 0.02  # ... or the clamp this far off its open stop
+FINE_DIVISION = 4  # the physics step is divided by this while the clamp is at work ...
+CLAMP_OFF_STOP_RAD = 0.02  # ... that is, this far off its open stop
 IMU_GYRO_DENSITY = math.radians(0.005)  # rad/s per sqrt(Hz)
 IMU_ACCEL_DENSITY = 400e-6 * G  # m/s^2 per sqrt(Hz)
 IMU_BANDWIDTH_HZ = 10.0
@@ -269,12 +271,12 @@ class HangingRobot:
         m.geom_solref[self.wire_geom] = [2 * m.opt.timestep, 1.0]
         m.geom_priority[self.wire_geom] = int(m.geom_priority.max()) + 1
 
-    def resolve(self, near_wire: bool) -> int:
+    def resolve(self, fine: bool) -> int:
         """The physics step for the next control step (module docstring): the coarse step
-        divided by :data:`FINE_DIVISION` while the wire is at the gripper (``near_wire``), else
-        the coarse step, the wire's and the clamp's contacts at two steps either way.  Returns
-        how many physics steps make one coarse step."""
-        k = FINE_DIVISION if near_wire else 1
+        divided by :data:`FINE_DIVISION` when ``fine`` (the clamp at work), else the coarse
+        step, the wire's and the clamp's contacts at two steps either way.  Returns how many
+        physics steps make one coarse step."""
+        k = FINE_DIVISION if fine else 1
         if k != self.division:
             m = self.model
             m.opt.timestep = self._coarse_step_s / k
@@ -283,11 +285,10 @@ class HangingRobot:
             self.division = k
         return k
 
-    def near_wire(self, data: mujoco.MjData, seat_m: float) -> bool:
-        """The wire at the gripper: the groove's seat ``seat_m`` from the wire's axis is within
-        :data:`NEAR_WIRE_M`, or the clamp is off its open stop (closing, shut or opening)."""
-        clamp = float(data.qpos[self.clamp_qadr])
-        return seat_m < NEAR_WIRE_M or clamp > self._clamp_open_rad + CLAMP_OFF_STOP_RAD
+    def clamp_at_work(self, data: mujoco.MjData) -> bool:
+        """The clamp off its open stop (closing, shut on the wire or opening): the physics step
+        is the fine one then (module docstring)."""
+        return float(data.qpos[self.clamp_qadr]) > self._clamp_open_rad + CLAMP_OFF_STOP_RAD
 
     def _self_locking_clamp(self) -> None:
         """The clamp's worm (module docstring): the drive scaled to squeeze with the hanging
@@ -380,7 +381,7 @@ class HangingRobot:
         c_wire = 2 * math.sqrt(tension * m_l)
         m.body_mass[self.wire_body] = mass
         m.jnt_range[self.clamp_joint, 0] = self._clamp_open_rad  # the worm: open at the start
-        self.resolve(near_wire=False)
+        self.resolve(fine=False)
         m.jnt_stiffness[self.wire_joint] = k_wire
         m.dof_damping[self.wire_dof] = c_wire
         self._drive_n = c_wire * omega * v.amplitude_m

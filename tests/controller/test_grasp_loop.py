@@ -231,7 +231,7 @@ def test_a_vibrating_wire_is_grasped_and_held(seed, set_name, hz, mm):
     by the still world's rule (both jaws on the wire at the same instant, the clamp at its stop,
     the wire seated, 0.5 s).  Before the rollers' contacts were made stiff and the clamp
     self-locking, the wire passed into the rollers and the clamp closed on nothing on 1001; at
-    71 Hz it still did, three times, until the step was made finer at the gripper."""
+    71 Hz it still did, three times, until the step was made finer while the clamp works."""
     env = gym.make(sim.ENV_ID, dynamics="hanging").unwrapped
     try:
         r = run_episode(env, seed, images=False, set_name=set_name)

@@ -157,17 +157,16 @@ def test_the_clamp_is_self_locking_and_closes_at_the_still_worlds_speed(env):
     assert steps_until(-1.0, lambda q: q <= 0.05) <= 0.95
 
 
-def test_the_physics_step_is_finer_while_the_wire_is_at_the_gripper(env):
+def test_the_physics_step_is_finer_while_the_clamp_is_at_work(env):
     """A wire vibrating at up to 81 Hz needs a faster contact than the 2 ms step's (two steps,
-    about 40 Hz): once the clamp is off its open stop the step is 0.5 ms, the wire's and the
-    clamp's contacts at two of those, and the control step still 50 ms of simulated time; with
-    the clamp open again and the groove far from the wire, back to 2 ms."""
+    about 40 Hz) where the clamp closes on it: once the clamp is off its open stop the step is
+    0.5 ms, the wire's and the clamp's contacts at two of those, and the control step still
+    50 ms of simulated time; with the clamp open again, back to 2 ms."""
     m, d = env._maker.scene.model, env._maker.scene.data
     k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, ARM_PREFIX + "clamp")
     q_adr = m.jnt_qposadr[m.actuator_trnid[k, 0]]
     wire = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "wire_collision")
-    _, info = env.reset(seed=12, options={"images": False, "wind_mps": 0.0})
-    assert info["start"]["start_below_m"] > 0.2  # the seat more than 0.1 m from the wire
+    env.reset(seed=12, options={"images": False, "wind_mps": 0.0})
     act = np.zeros(env.action_space.shape, np.float32)
 
     def step():
