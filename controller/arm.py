@@ -38,6 +38,7 @@ __all__ = [
     "CAMERA_NAME",
     "CAMERA_CV_FRAME",
     "GROOVE_FRAME",
+    "HAND_BODIES",
     "ArmModel",
     "qpos_adr_from_mjmodel",
 ]
@@ -55,6 +56,9 @@ ACTUATED_JOINTS: tuple[str, ...] = (
 )
 #: The joints that move the camera (the visual servo drives these; ``clamp`` only closes the jaw).
 SERVO_JOINTS: tuple[str, ...] = ACTUATED_JOINTS[:5]
+
+#: The bodies of the hand (below the wrist's roll): the parts of the arm that reach the wire.
+HAND_BODIES: tuple[str, ...] = ("gripper", "clamp_lever")
 
 CAMERA_NAME = "hand_eye"
 CAMERA_CV_FRAME = "hand_eye_cv"
@@ -101,6 +105,8 @@ class ArmModel:
         mujoco_qpos_adr: qpos address in the standalone ``arm.xml`` of each joint, Pinocchio order.
         home_q: the ``home`` keyframe as Pinocchio q (copy before writing into it).
         camera_frame_id, camera_cv_frame_id, groove_frame_id: Pinocchio frame ids.
+        hand_boxes: the hand's collision geoms (``HAND_BODIES``) as boxes (their MuJoCo
+            bounding boxes): (body frame id, placement in the body, half sizes).
     """
 
     def __init__(self, xml_path: str | Path = ARM_XML):
@@ -168,9 +174,22 @@ class ArmModel:
         self.fovy_deg = float(mj.cam_fovy[cid])
         self.camera_resolution = tuple(int(x) for x in mj.cam_resolution[cid])
 
+        self.hand_boxes: list[tuple[int, pin.SE3, np.ndarray]] = []
+        for g in range(mj.ngeom):
+            body = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_BODY, int(mj.geom_bodyid[g]))
+            if body not in HAND_BODIES or not (mj.geom_contype[g] or mj.geom_conaffinity[g]):
+                continue
+            T = _se3_from_pos_quat(mj.geom_pos[g], mj.geom_quat[g])
+            T = T * pin.SE3(np.eye(3), mj.geom_aabb[g, :3].copy())
+            self.hand_boxes.append((self.model.getFrameId(body, pin.FrameType.BODY), T,
+                                    mj.geom_aabb[g, 3:].copy()))
+        if not self.hand_boxes:
+            raise ValueError(f"no collision geom on the hand {HAND_BODIES} in {xml_path}")
+
         if not self.model.existFrame(GROOVE_FRAME):
             raise ValueError(f"site {GROOVE_FRAME!r} missing from {xml_path}")
         self.groove_frame_id = self.model.getFrameId(GROOVE_FRAME)
+        self._shoulder_frame_id = self.model.getFrameId("shoulder_pitch", pin.FrameType.JOINT)
 
         # Home keyframe, read by MuJoCo (qpos order) and mapped to Pinocchio order.
         kid = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_KEY, "home")
@@ -264,6 +283,48 @@ class ArmModel:
         return pin.getFrameJacobian(
             self.model, self.data, self.camera_cv_frame_id, pin.ReferenceFrame.LOCAL
         ).copy()
+
+    def hand_extent(self, q: np.ndarray, u: np.ndarray) -> tuple[tuple[float, float],
+                                                                   tuple[np.ndarray, np.ndarray]]:
+        """The hand's reach along the unit vector ``u`` (base frame): the lowest and highest
+        coordinate ``u . p`` of its collision boxes (m, from the base's origin), and the
+        (nv,) rate of each, ``u . dp/dt`` per joint velocity, for the point of the box that
+        reaches there (the hand is rigid while it servos: the clamp open)."""
+        u = np.asarray(u, dtype=float)
+        q = self._check_q(q)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        best = [(np.inf, None, None), (-np.inf, None, None)]
+        for fid, T_body_box, half in self.hand_boxes:
+            T = self.data.oMf[fid] * T_body_box
+            reach = float(np.abs(T.rotation.T @ u) @ half)
+            centre = float(u @ T.translation)
+            for k, sign in ((0, -1.0), (1, 1.0)):
+                value = centre + sign * reach
+                if sign * value > sign * best[k][0]:
+                    corner = T.translation + sign * T.rotation @ (np.sign(T.rotation.T @ u) * half)
+                    best[k] = (value, fid, corner)
+        rates = []
+        for _, fid, point in best:
+            J = pin.getFrameJacobian(self.model, self.data, fid,
+                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            r = point - self.data.oMf[fid].translation
+            rates.append(u @ (J[:3] - pin.skew(r) @ J[3:]))
+        return (best[0][0], best[1][0]), (rates[0], rates[1])
+
+    def reach_along(self, q: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
+        """How far the groove stands out from the shoulder's pivot along the unit vector ``u``
+        (base frame, m), and its (nv,) rate per joint velocity."""
+        u = np.asarray(u, dtype=float)
+        q = self._check_q(q)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        rows = []
+        for fid in (self.groove_frame_id, self._shoulder_frame_id):
+            rows.append((self.data.oMf[fid].translation, pin.getFrameJacobian(
+                self.model, self.data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]))
+        (p_g, J_g), (p_s, J_s) = rows
+        return float(u @ (p_g - p_s)), u @ (J_g - J_s)
 
     @property
     def intrinsics(self) -> Intrinsics:

@@ -216,6 +216,18 @@ class GraspController:
     # The arm's base's orientation on a chassis that can pitch (3x3, the chassis's frame from
     # the base's; a hanging robot's ``info["arm_mount_quat"]``); None: a base that does not.
     base_mount: np.ndarray | None = None
+    # The fittings beside the grasp point, each as the two ends (base frame, m) of the stretch
+    # of the wire's axis it stands on (the env's ``info["fittings"]``): the servo keeps the
+    # hand ``clearance_m`` clear of each along the wire, driving the gap back at ``clear_gain``
+    # (1/s) once it is less; empty: the controller knows of none.
+    fittings: tuple = ()
+    clearance_m: float = 0.02
+    clear_gain: float = 2.0
+    # Once the elbow has come within ``stretch_rad`` of straight (the arm near the end of its
+    # reach), the servo moves the groove along the wire towards the shoulder at ``reach_gain``
+    # (1/s) for the rest of the episode: the wire is as good a grasp there, and nearer
+    stretch_rad: float = 0.15
+    reach_gain: float = 1.0
     transitions: list[Transition] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -243,6 +255,9 @@ class GraspController:
         self._f = self.arm.intrinsics.f
         self._pitch0: float | None = None  # the base's pitch at the start (rad)
         self._unpitch = np.eye(3)  # the base's pitch since the start undone (base frame)
+        self._fittings = [(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+                          for a, b in self.fittings]
+        self._stretched = False  # the arm has come near full stretch in this episode
 
     @property
     def retries(self) -> int:
@@ -353,6 +368,41 @@ class GraspController:
         M = np.asarray(self.base_mount, dtype=float)
         self._unpitch = M.T @ Ry @ M
 
+    def _along_wire(self, q: np.ndarray, Js: np.ndarray, v: np.ndarray,
+                    f: Features | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The task with rows for the hand's place along the wire, which the servo's rows
+        leave free (on its own the hand drifts there as it aligns): one for each fitting the
+        hand is nearer than ``clearance_m`` (the gap's rate, driven back to ``clearance_m``),
+        or, with none so near and once the arm has come near full stretch, one that brings
+        the groove along the wire towards the shoulder (the wire's direction from ``f``'s
+        θ)."""
+        rows, targets = [], []
+        for a, b in self._fittings:
+            u = b - a
+            u = u / np.linalg.norm(u)
+            (lo, hi), (rate_lo, rate_hi) = self.arm.hand_extent(q, u)
+            f_lo, f_hi = sorted((float(u @ a), float(u @ b)))
+            if f_lo + f_hi > lo + hi:  # the fitting on the +u side: the gap ahead of the hand
+                gap, rate = f_lo - hi, -rate_hi
+            else:
+                gap, rate = lo - f_hi, rate_lo
+            if gap < self.clearance_m:
+                rows.append(rate[self._servo])
+                targets.append(self.clear_gain * (self.clearance_m - gap))
+        self._stretched |= bool(abs(q[self.arm.q_index["elbow_pitch"]]) < self.stretch_rad)
+        if not rows and f is not None and f.found and self._stretched:
+            th = np.radians(f.theta_deg)  # the line's image direction (-sin, cos): CV frame
+            u = self.arm.T_world_camera_cv(q).rotation @ np.array([-np.sin(th), np.cos(th), 0.0])
+            out, rate = self.arm.reach_along(q, u)
+            rows.append(rate[self._servo])
+            targets.append(-self.reach_gain * out)
+        if not rows:
+            return Js, v
+        # as many rows as joints: the first three (the line and the depth, or the camera's
+        # motion) in full, then what the joints have left of the tilt and the gaps, the least
+        # of it dropped (in the still world one tilt the arm cannot make at all: that one)
+        return _prioritised(np.vstack([Js, rows]), np.concatenate([v, targets]))
+
     def _search_qdot(self, q: np.ndarray) -> np.ndarray:
         """Back off ``search_backoff_m`` along the start axis, then sweep sideways along the
         start frame's x axis (across the wire's usual direction) at that depth and the start
@@ -373,7 +423,7 @@ class GraspController:
         lin = sweep * x0 - self.backoff_gain * back * z_move
         Jc = self.arm.camera_jacobian_cv(q)[:, self._servo]
         v = np.concatenate([lin, self.gains[3] * np.array([-z0[1], z0[0]])])
-        return self._solve(q, Jc[:5], v)
+        return self._solve(q, *self._along_wire(q, Jc[:5], v))
 
     def _servo_qdot(self, q: np.ndarray, f: Features, depth_target: float | None,
                     hold_line: bool = False) -> np.ndarray:
@@ -394,7 +444,7 @@ class GraspController:
         scale = np.array([1.0 / task.f, 1.0, 1.0])[:, None]
         Js = np.vstack([scale * (L @ Jc), Jc[3:5]])
         v = -np.asarray(self.gains) * np.concatenate([scale[:, 0] * e, -tilt])
-        return self._solve(q, Js, v)
+        return self._solve(q, *self._along_wire(q, Js, v, None if hold_line else f))
 
     def act(self, q: np.ndarray, f: Features, t: float,
             base_pitch_rad: float | None = None) -> np.ndarray:

@@ -499,8 +499,10 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     ep_set = str(info.get("set", ""))
     dt = 1.0 / env.metadata["render_fps"]
     mount = info.get("arm_mount_quat")  # a base that can pitch: the robot hangs on the wire
+    fittings = tuple(tuple(f["ends_base_m"]) for f in info.get("fittings", ()))
     ctl = GraspController(arm, env.seated_depth_m, dt=dt,
-                          base_mount=None if mount is None else rotation_from_quat(mount))
+                          base_mount=None if mount is None else rotation_from_quat(mount),
+                          fittings=fittings)
     pitch_at = list(getattr(env, "imu_names", [])).index("pitch_rad") if mount else None
     source.reset(seed, dt, env, arm)
     steps = []

@@ -31,6 +31,12 @@ episode in ten the wire starts out of view, 42 to 47 degrees to the side of the 
   frame's exposure (its pose at every physics step); the sensor noise is drawn afresh for
   every frame from a generator of (the episode's ``noise_seed``, the step), so a seed gives
   the same episode and no draw of ``self.np_random`` depends on the images.
+- ``info["fittings"]`` at reset: the fittings beside the grasp point that a line robot's record
+  of its line has (it crossed them; their layout at a tower is in the line's records): each
+  obstacle body (the dampers, the suspension clamp) with a part within 1.5 m of the grasp
+  point along the wire, as ``body`` and ``ends_base_m``, the two points on the wire's axis
+  between which it stands (its collision geoms' bounding boxes projected on the axis), in the
+  arm base's frame (m).
 - ``reset(options={"set": "A"|"B", "images": False})``: ``set`` fixes the data set's conditions;
   ``images=False`` plays the episode without the camera image (``obs["image"]`` black), for
   feature sources that do not look at it (the oracle, the rangefinders).  The segmentation pass
@@ -133,6 +139,9 @@ RANGE_MAX_M = 50.0  # observed ranges are clipped here (the ground is 10 m away)
 
 
 RESET_OPTIONS = ("set", "images", "wind_mps", "wind_direction_deg")  # see the docstring
+# The fittings the robot knows beside the grasp point: those within this far along the wire
+# (the arm reaches about 0.7 m; a fitting farther off cannot be met)
+FITTINGS_RANGE_M = 1.5
 DYNAMICS = ("fixed", "hanging")
 
 
@@ -293,6 +302,36 @@ class GroundWireGraspEnv(gym.Env):
         for g in self._arm_collision_geoms:
             best = min(best, mujoco.mj_geomDistance(m, d, g, self._wire_geom, 0.2, fromto))
         return float(best)
+
+    def _fittings(self) -> list[dict]:
+        """The fittings beside the grasp point, as the robot's record of the line has them:
+        for each obstacle body with collision geoms within ``FITTINGS_RANGE_M`` of the grasp
+        point along the wire, the two points on the wire's axis between which it stands
+        (its collision geoms' boxes projected on the axis), in the arm base's frame (m)."""
+        sc = self._maker.scene
+        m, d = sc.model, sc.data
+        g = self._wire_geom
+        o = d.geom_xpos[g].copy()  # the grasp point on the wire's axis
+        u = d.geom_xmat[g].reshape(3, 3)[:, 2].copy()  # the wire's axis (the capsule's z)
+        R_base = d.xmat[sc.arm_base_id].reshape(3, 3)
+        p_base = d.xpos[sc.arm_base_id]
+        out = []
+        for b in sorted(self._obstacle_bodies):
+            lo, hi = np.inf, -np.inf
+            for k in np.flatnonzero(m.geom_bodyid == b):
+                if not (m.geom_contype[k] or m.geom_conaffinity[k]):
+                    continue
+                R = d.geom_xmat[k].reshape(3, 3)
+                centre = d.geom_xpos[k] + R @ m.geom_aabb[k, :3]
+                s = float((centre - o) @ u)
+                half = float(np.abs(R.T @ u) @ m.geom_aabb[k, 3:])
+                lo, hi = min(lo, s - half), max(hi, s + half)
+            if lo > hi or min(abs(lo), abs(hi)) > FITTINGS_RANGE_M and lo * hi > 0:
+                continue
+            ends = [R_base.T @ (o + s * u - p_base) for s in (lo, hi)]
+            out.append({"body": m.body(b).name,
+                        "ends_base_m": [[float(x) for x in e] for e in ends]})
+        return out
 
     def _contacts(self) -> dict:
         d = self._maker.scene.data
@@ -464,6 +503,7 @@ class GroundWireGraspEnv(gym.Env):
         d.ctrl[:] = self._q_ref
         mujoco.mj_forward(m, d)
         mount = {}
+        fittings = self._fittings()
         if self._hanging is not None:
             hanging.update(self._hanging.pendulum(d))
             mount = {"arm_mount_quat": self._hanging.arm_mount_quat(d, sc.arm_base_id)}
@@ -477,7 +517,8 @@ class GroundWireGraspEnv(gym.Env):
         self._speeds = {}
         obs, oracle, camera = self._observe()
         info = {**oracle, "set": set_name, "start": start, "config": cfg.row(),
-                "camera": camera, "hanging": hanging, **mount, **self._motion_info()}
+                "camera": camera, "hanging": hanging, "fittings": fittings, **mount,
+                **self._motion_info()}
         return obs, info
 
     def step(self, action):

@@ -4,7 +4,7 @@ episode's outcome (``controller.loop._classify``)."""
 import numpy as np
 import pytest
 
-from controller.arm import ArmModel
+from controller.arm import SERVO_JOINTS, ArmModel
 from controller.grasp import CLOSED_ON_NOTHING, NOT_SEATED, Features, GraspController, GraspState
 from controller.loop import REASONS, _classify
 
@@ -333,3 +333,70 @@ def test_the_optical_axis_is_held_against_the_bases_pitch(arm, mounted):
     # within 0.3 degrees: the λ row, whose 5 px here never close, shares the joints with it
     assert _angle_deg(z, target) < 0.3
     assert _angle_deg(z, z0) == pytest.approx(2.0 if mounted else 0.0, abs=0.3)
+
+
+def _hand_gap(arm, q, fitting):
+    """The gap along the wire between the hand and a fitting ahead of it on the +u side."""
+    a, b = (np.asarray(p, dtype=float) for p in fitting)
+    u = (b - a) / np.linalg.norm(b - a)
+    (_, hi), _ = arm.hand_extent(q, u)
+    return min(u @ a, u @ b) - hi, u
+
+
+@pytest.mark.parametrize("known", [True, False])
+def test_the_hand_is_kept_clear_of_a_fitting_beside_the_grasp_point(arm, known):
+    """The servo's rows leave the hand's place along the wire free, and on its own the hand
+    drifts there as it aligns.  With a fitting (a damper's weight) 15 mm beyond the hand along
+    the wire, the controller that knows of it drives the gap out to its clearance, 20 mm, while
+    it aligns; the one that does not lets it close to nothing."""
+    q = arm.home_q.copy()
+    for joint, value in {"shoulder_pitch": 0.3, "elbow_pitch": -1.8, "wrist_pitch": 1.5}.items():
+        q[arm.q_index[joint]] = value  # the env's ready posture, the camera looking up
+    T = arm.T_world_camera_cv(q)
+    # the wire along the image's vertical (θ = 0), 0.2 m beyond the camera; the fitting on the
+    # side the hand drifts to as it aligns
+    u = T.rotation[:, 1]
+    above = T.translation + 0.2 * T.rotation[:, 2]
+    (_, hi), _ = arm.hand_extent(q, u)
+    start = hi + 0.015 - u @ above
+    fitting = (above + start * u, above + (start + 0.14) * u)
+    ctl = controller(arm, fittings=(fitting,) if known else ())
+    aligning = Features(True, 0.0, 25.0, 0.2)  # the wire 25 px off: ALIGN moves across it
+    gaps = []
+    for k in range(40):  # 2 s
+        q = q + ctl.act(q, aligning, k * DT) * DT
+        gaps.append(_hand_gap(arm, q, fitting)[0])
+    assert ctl.state is GraspState.ALIGN
+    if known:
+        assert gaps[-1] == pytest.approx(ctl.clearance_m, abs=0.002)
+        assert min(gaps) > 0.015
+    else:
+        assert gaps[-1] < 0.005
+
+
+@pytest.mark.parametrize("stretched", [True, False])
+def test_an_arm_near_full_stretch_moves_the_groove_along_the_wire_towards_its_shoulder(
+        arm, stretched):
+    """The wire is as good a grasp anywhere along the free stretch, and nearest the shoulder:
+    once the elbow is within ``stretch_rad`` of straight, the servo brings the groove along the
+    wire towards the shoulder (here from 43 mm out to less than half of it in 2 s, the wire along
+    the image's vertical); with the elbow bent it leaves the groove's place along the wire as
+    it was."""
+    q = arm.home_q.copy()
+    posture = [0.3, -0.05, -0.1, 0.15, 0.4] if stretched else [0.0, 0.3, -1.8, 1.5, 0.0]
+    for joint, value in zip(SERVO_JOINTS, posture, strict=True):
+        q[arm.q_index[joint]] = value
+    ctl = controller(arm)
+
+    def out(q):
+        return abs(arm.reach_along(q, arm.T_world_camera_cv(q).rotation[:, 1])[0])
+
+    start = out(q)
+    aligning = Features(True, 0.0, 5.0, 0.25)
+    for k in range(40):  # 2 s
+        q = q + ctl.act(q, aligning, k * DT) * DT
+    assert ctl.state is GraspState.ALIGN
+    if stretched:
+        assert start > 0.04 and out(q) < 0.5 * start
+    else:
+        assert out(q) == pytest.approx(start, abs=0.002)

@@ -239,3 +239,34 @@ def test_a_vibrating_wire_is_grasped_and_held(seed, set_name, hz, mm):
         env.close()
     assert r.start["vibration_amplitude_mm"] > mm and r.start["vibration_hz"] > hz
     assert r.success, (r.reason, r.transitions[-1])
+
+
+@pytest.mark.slow
+def test_the_approach_keeps_clear_of_the_damper_beside_the_grasp_point():
+    """Seed 1015 (set B): a suspension clamp 0.52 m to one side of the grasp point and its
+    damper 0.54 m to the other, the damper's weight reaching to 0.20 m of it.  As it aligned and
+    approached, the hand drifted 0.12 m along the wire into the weight (a collision, with the
+    oracle's exact features); knowing the fittings from ``info["fittings"]``, the loop keeps
+    the hand 2 cm clear of them and grasps."""
+    env = gym.make(sim.ENV_ID).unwrapped
+    try:
+        r = run_episode(env, 1015, images=False, set_name="B")
+    finally:
+        env.close()
+    assert r.config["obstacle"] == "clamp"
+    assert r.success, (r.reason, r.transitions[-1])
+
+
+@pytest.mark.slow
+def test_an_arm_at_full_stretch_reaches_along_the_wire_towards_its_shoulder():
+    """Seed 1190, the robot hanging on the wire: the camera starts 0.30 m below it and the
+    chassis sags as the arm reaches up; the approach stalled with the elbow straight, 16 mm short
+    of the seat ("limit reached").  Once the arm comes near full stretch the loop moves the
+    groove along the wire towards the shoulder, where the wire is nearer, and grasps."""
+    env = gym.make(sim.ENV_ID, dynamics="hanging").unwrapped
+    try:
+        r = run_episode(env, 1190, images=False, set_name="A")
+    finally:
+        env.close()
+    assert r.start["start_below_m"] > 0.29
+    assert r.success, (r.reason, r.transitions[-1])

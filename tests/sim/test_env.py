@@ -271,6 +271,33 @@ def test_a_damper_on_the_gripper_is_a_collision(env):
     assert info["obstacle_contact"] and term and not info["success"]
 
 
+
+def test_the_fittings_beside_the_grasp_point_are_where_their_geoms_are(env):
+    """``info["fittings"]``: each obstacle body near the grasp point as the stretch of the
+    wire's axis it stands on, in the arm base's frame.  Seed 1015 (set B): a suspension clamp
+    0.52 m to one side and its damper 0.54 m to the other, whose weight reaches to 0.20 m of
+    the grasp point.  Both ends of each stretch lie on the wire's axis, and every collision
+    geom's centre of the body falls inside its stretch."""
+    _, info = env.reset(seed=1015, options={"images": False, "set": "B"})
+    sc = env.unwrapped._maker.scene
+    m, d = sc.model, sc.data
+    R, p = d.xmat[sc.arm_base_id].reshape(3, 3), d.xpos[sc.arm_base_id]
+    wire = env.unwrapped._wire_geom
+    o, u = d.geom_xpos[wire], d.geom_xmat[wire].reshape(3, 3)[:, 2]
+    found = {f["body"]: f for f in info["fittings"]}
+    assert {"clamp", "damper"} <= set(found)
+    for name, f in found.items():
+        ends = [R @ np.asarray(e) + p for e in f["ends_base_m"]]
+        s = sorted(float((e - o) @ u) for e in ends)
+        for e in ends:  # on the wire's axis
+            assert np.linalg.norm((e - o) - ((e - o) @ u) * u) < 1e-6
+        b = sc.parkable[name]
+        for g in np.flatnonzero(m.geom_bodyid == b):
+            if m.geom_contype[g] or m.geom_conaffinity[g]:
+                assert s[0] < (d.geom_xpos[g] - o) @ u < s[1], (name, m.geom(g).name)
+    near = min(abs(float((R @ np.asarray(e) + p - o) @ u)) for e in found["damper"]["ends_base_m"])
+    assert near == pytest.approx(0.20, abs=0.01)
+
 # -- the stricter rule: what the rule before it let pass --------------------------------------
 
 
