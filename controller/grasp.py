@@ -18,9 +18,13 @@ The servo runs in feature space: the task Jacobian is the interaction matrix of 
 plus two rows that keep the optical axis at its start direction (the wire stays parallel to
 the image plane, as a seated wire must; when the arm's base can pitch, as a hanging robot's
 chassis does, the start direction is held against the base's pitch from the IMU: the wire does
-not pitch with it, and a groove pitched against the wire seats it on one roller), solved by
-damped least squares within the joint
-position and velocity limits (:mod:`controller.ik`).  A joint can also be stopped well inside
+not pitch with it, and a groove pitched against the wire seats it on one roller; and there
+the approach's depth row integrates its error, as the chassis takes back a share of each step
+the arm makes), solved by damped least squares within the joint position and velocity limits
+(:mod:`controller.ik`).  These rows leave the hand's place along the wire free; a row for it
+joins them when it matters (:meth:`GraspController._along_wire`): the hand kept
+``clearance_m`` clear of the fittings beside the grasp point (the env's ``info["fittings"]``)
+and, once the arm nears full stretch, the groove brought along the wire towards the shoulder.  A joint can also be stopped well inside
 its range by a stop the arm model does not know (the palm against the forearm): the controller
 integrates the velocities it sends into the commanded position, and a joint that falls
 ``blocked_lag_rad`` behind it is taken as blocked that way: it may not move further into the
@@ -216,6 +220,11 @@ class GraspController:
     # The arm's base's orientation on a chassis that can pitch (3x3, the chassis's frame from
     # the base's; a hanging robot's ``info["arm_mount_quat"]``); None: a base that does not.
     base_mount: np.ndarray | None = None
+    # With a base that moves (``base_mount`` given), the approach's depth row also integrates
+    # its error (1/s), the integral's share kept within ``depth_sum_m``: the chassis sinks as
+    # the arm reaches out, and takes back a share of each step the arm makes
+    depth_ki: float = 1.0
+    depth_sum_m: float = 0.01
     # The fittings beside the grasp point, each as the two ends (base frame, m) of the stretch
     # of the wire's axis it stands on (the env's ``info["fittings"]``): the servo keeps the
     # hand ``clearance_m`` clear of each along the wire, driving the gap back at ``clear_gain``
@@ -253,6 +262,7 @@ class GraspController:
         self._blocked = np.zeros(len(self._servo), dtype=int)  # +1/-1: stopped that way
         self._clamp = self.arm.q_index["clamp"]
         self._f = self.arm.intrinsics.f
+        self._depth_sum = 0.0  # the approach's integral of the depth error (m s)
         self._pitch0: float | None = None  # the base's pitch at the start (rad)
         self._unpitch = np.eye(3)  # the base's pitch since the start undone (base frame)
         self._fittings = [(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
@@ -273,6 +283,7 @@ class GraspController:
                 self._retreat_blocked = False
             if target is GraspState.APPROACH:
                 self._at_depth_since = None
+                self._depth_sum = 0.0
             self._since = t
 
     def _grasp_failed(self, t: float, why: str, detail: str) -> None:
@@ -435,6 +446,10 @@ class GraspController:
         e = task.error(f.theta_deg, f.lambda_px, f.depth_m)
         if hold_line:
             e = e * np.array([0.0, 0.0, 1.0])
+        elif self.base_mount is not None and self.state is GraspState.APPROACH:
+            bound = self.depth_sum_m / self.depth_ki
+            self._depth_sum = float(np.clip(self._depth_sum + e[2] * self.dt, -bound, bound))
+            e = e + np.array([0.0, 0.0, self.depth_ki * self._depth_sum])
         L = task.jacobian(f.theta_deg, f.lambda_px, f.depth_m)
         Jc = a.camera_jacobian_cv(q)[:, self._servo]
         z_des = self._start_axis(q)

@@ -400,3 +400,33 @@ def test_an_arm_near_full_stretch_moves_the_groove_along_the_wire_towards_its_sh
         assert start > 0.04 and out(q) < 0.5 * start
     else:
         assert out(q) == pytest.approx(start, abs=0.002)
+
+
+@pytest.mark.parametrize("mounted", [True, False])
+def test_a_base_that_moves_gets_an_approach_that_integrates_the_depths_error(arm, mounted):
+    """A hanging robot's chassis pitches as the arm reaches up to the wire and takes back a
+    share of each step the arm makes: the approach's depth row integrates its error there, so
+    that a depth that will not close draws a faster approach, up to ``depth_sum_m`` more; a base
+    that does not move (no mounting given) keeps the proportional servo."""
+    # (the depth never closing here: no stall abort within the 3 s)
+    ctl = controller(arm, base_mount=np.eye(3) if mounted else None, stall_s=10.0)
+    q = q_with_clamp(arm, 0.0)
+    for joint, value in {"shoulder_pitch": 0.3, "elbow_pitch": -1.2, "wrist_pitch": 0.9}.items():
+        q[arm.q_index[joint]] = value
+    stuck = Features(True, 0.0, 0.0, SEATED_M + 0.01)  # aligned, 10 mm short, and stays so
+
+    def approach_speed(qdot):  # along the optical axis, towards the wire (m/s)
+        J = arm.camera_jacobian_cv(q)
+        return float((J[:3] @ qdot)[2])
+
+    speeds = []
+    for k in range(60):  # the arm moves as commanded, and the base sinks as fast
+        qdot = ctl.act(q, stuck, k * DT, base_pitch_rad=0.0)
+        speeds.append(approach_speed(qdot))
+        q = q + qdot * DT
+    assert ctl.state is GraspState.APPROACH
+    assert speeds[0] > 0.005  # towards the wire from the start
+    if mounted:  # grows while the error lasts, up to the integral's bound: twice the 10 mm
+        assert 1.6 * speeds[0] < max(speeds) < 2.1 * speeds[0]
+    else:
+        assert max(speeds) < 1.05 * speeds[0]
