@@ -24,8 +24,9 @@ the arm makes), solved by damped least squares within the joint position and vel
 (:mod:`controller.ik`).  These rows leave the hand's place along the wire free; a row for it
 joins them when it matters (:meth:`GraspController._along_wire`): the hand kept
 ``clearance_m`` clear of the fittings beside the grasp point (the env's ``info["fittings"]``)
-and, once the arm nears full stretch, the groove brought along the wire towards the shoulder.  A joint can also be stopped well inside
-its range by a stop the arm model does not know (the palm against the forearm): the controller
+and, once the arm nears full stretch, the groove brought along the wire towards the shoulder.
+A joint can also be stopped well inside its range by a stop the arm model does not know (the
+palm against the forearm): the controller
 integrates the velocities it sends into the commanded position, and a joint that falls
 ``blocked_lag_rad`` behind it is taken as blocked that way: it may not move further into the
 stop, its command is drawn back to just ahead of it, and when the task (as many rows as servo
