@@ -290,27 +290,41 @@ class ArmModel:
         coordinate ``u . p`` of its collision boxes (m, from the base's origin), and the
         (nv,) rate of each, ``u . dp/dt`` per joint velocity, for the point of the box that
         reaches there (the hand is rigid while it servos: the clamp open)."""
-        u = np.asarray(u, dtype=float)
+        return self.hand_extents(q, [u])[0]
+
+    def hand_extents(self, q: np.ndarray, us) -> list[tuple[tuple[float, float],
+                                                            tuple[np.ndarray, np.ndarray]]]:
+        """:meth:`hand_extent` along each unit vector of ``us``, the kinematics computed
+        once."""
         q = self._check_q(q)
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        best = [(np.inf, None, None), (-np.inf, None, None)]
-        for fid, T_body_box, half in self.hand_boxes:
-            T = self.data.oMf[fid] * T_body_box
-            reach = float(np.abs(T.rotation.T @ u) @ half)
-            centre = float(u @ T.translation)
-            for k, sign in ((0, -1.0), (1, 1.0)):
-                value = centre + sign * reach
-                if sign * value > sign * best[k][0]:
-                    corner = T.translation + sign * T.rotation @ (np.sign(T.rotation.T @ u) * half)
-                    best[k] = (value, fid, corner)
-        rates = []
-        for _, fid, point in best:
-            J = pin.getFrameJacobian(self.model, self.data, fid,
-                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-            r = point - self.data.oMf[fid].translation
-            rates.append(u @ (J[:3] - pin.skew(r) @ J[3:]))
-        return (best[0][0], best[1][0]), (rates[0], rates[1])
+        boxes = [(fid, self.data.oMf[fid] * T_body_box, half)
+                 for fid, T_body_box, half in self.hand_boxes]
+        jacobians: dict[int, np.ndarray] = {}
+        out = []
+        for u in us:
+            u = np.asarray(u, dtype=float)
+            best = [(np.inf, None, None), (-np.inf, None, None)]
+            for fid, T, half in boxes:
+                reach = float(np.abs(T.rotation.T @ u) @ half)
+                centre = float(u @ T.translation)
+                for k, sign in ((0, -1.0), (1, 1.0)):
+                    value = centre + sign * reach
+                    if sign * value > sign * best[k][0]:
+                        corner = T.translation + sign * T.rotation @ (
+                            np.sign(T.rotation.T @ u) * half)
+                        best[k] = (value, fid, corner)
+            rates = []
+            for _, fid, point in best:
+                if fid not in jacobians:
+                    jacobians[fid] = pin.getFrameJacobian(
+                        self.model, self.data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                J = jacobians[fid]
+                r = point - self.data.oMf[fid].translation
+                rates.append(u @ (J[:3] - pin.skew(r) @ J[3:]))
+            out.append(((best[0][0], best[1][0]), (rates[0], rates[1])))
+        return out
 
     def reach_along(self, q: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
         """How far the groove stands out from the shoulder's pivot along the unit vector ``u``

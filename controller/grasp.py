@@ -266,8 +266,12 @@ class GraspController:
         self._depth_sum = 0.0  # the approach's integral of the depth error (m s)
         self._pitch0: float | None = None  # the base's pitch at the start (rad)
         self._unpitch = np.eye(3)  # the base's pitch since the start undone (base frame)
-        self._fittings = [(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
-                          for a, b in self.fittings]
+        # each fitting as the wire's direction through it and its stretch along that direction
+        self._fittings = []
+        for a, b in self.fittings:
+            a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+            u = (b - a) / np.linalg.norm(b - a)
+            self._fittings.append((u, *sorted((float(u @ a), float(u @ b)))))
         self._stretched = False  # the arm has come near full stretch in this episode
 
     @property
@@ -389,11 +393,10 @@ class GraspController:
         the groove along the wire towards the shoulder (the wire's direction from ``f``'s
         θ)."""
         rows, targets = [], []
-        for a, b in self._fittings:
-            u = b - a
-            u = u / np.linalg.norm(u)
-            (lo, hi), (rate_lo, rate_hi) = self.arm.hand_extent(q, u)
-            f_lo, f_hi = sorted((float(u @ a), float(u @ b)))
+        extents = self.arm.hand_extents(q, [u for u, _, _ in self._fittings]) \
+            if self._fittings else []
+        for (_, f_lo, f_hi), ((lo, hi), (rate_lo, rate_hi)) in zip(self._fittings, extents,
+                                                                     strict=True):
             if f_lo + f_hi > lo + hi:  # the fitting on the +u side: the gap ahead of the hand
                 gap, rate = f_lo - hi, -rate_hi
             else:
