@@ -20,12 +20,12 @@ DOCTESTS := conventions.py assets sim detector controller
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check conventions.py assets sim detector controller tests
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n auto --dist loadfile
 	$(VENV)/bin/python -m pytest -q --doctest-modules $(DOCTESTS)
 
 # The tests without the `slow` marker and the docstrings' examples: for the edit-test loop.
 test-quick: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -m "not slow"
+	$(VENV)/bin/python -m pytest -q -n auto --dist loadfile -m "not slow"
 	$(VENV)/bin/python -m pytest -q --doctest-modules $(DOCTESTS)
 
 # Rebuilds the bundled detector models from generated sets: the paper's AHSL
