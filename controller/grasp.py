@@ -202,6 +202,12 @@ class GraspController:
     seat_wait_s: float = 1.0  # pressed in this long, CLOSE accepts twice the line tolerances
     stall_s: float = 2.0  # APPROACH gives up when the depth has not shrunk by stall_m in this
     stall_m: float = 0.001
+    # ... unless the wire is nearer the seat than the groove is deep (its rollers' flanges
+    # 26 mm, their bottom 18 mm in radius) and on the line within twice the close tolerances:
+    # the wire is then between the flanges, and the clamp's pinch roller closing on it presses
+    # it down (what stops such an approach is the wire's give or the base's: a vibrating wire
+    # hammering the rollers, the chassis pitching under the push)
+    mouth_m: float = 0.008
     close_timeout_s: float = 2.0  # CLOSE takes 0.8 s to the stop; longer: stopped short
     clamp_past_rad: float = 0.03  # within this of the joint's end the clamp closed on nothing
     clamp_open_rad: float = 0.05  # RETRY realigns once the clamp is open to within this
@@ -577,6 +583,12 @@ class GraspController:
         elif f.depth_m < self._best_depth - self.stall_m:
             self._best_depth, self._best_t = f.depth_m, t
         elif t - self._best_t > self.stall_s:
+            short = f.depth_m - self.seated_depth_m
+            if (short < self.mouth_m and abs(f.lambda_px) < 2.0 * self.close_px
+                    and abs(f.theta_deg) < 2.0 * self.close_deg):
+                self._go(GraspState.CLOSE, t, f"approach stalled {short * 1000:.1f} mm short of "
+                         "the seat, the wire between the groove's flanges: closing on it")
+                return _HAND_ON
             self.limit_reached = True
             self._go(GraspState.ABORT, t,
                      f"approach stalled at depth {f.depth_m * 1000:.1f} mm (seated "

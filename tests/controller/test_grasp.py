@@ -189,6 +189,36 @@ def test_an_approach_that_stops_closing_in_aborts_with_limit_reached(arm):
     assert 2.0 < ctl.transitions[-1].time_s <= 2.0 + 2 * DT
 
 
+@pytest.mark.parametrize("short_mm", [3.0, 7.0, 9.0, 50.0])
+def test_an_approach_stalled_with_the_wire_between_the_flanges_closes_on_it(arm, short_mm):
+    """An approach that stops short by less than the groove is deep (8 mm) closes the clamp
+    (whose pinch roller presses the wire down: the hanging robot's vibrating wire and pitching
+    chassis stop such approaches); further out, or off the line, it aborts as before."""
+    ctl = controller(arm, stall_s=2.0)
+    stopped = Features(True, 0.0, 1.0, SEATED_M + short_mm / 1000)  # λ 1 px: on the line
+    t = 0.0
+    while ctl.state in (GraspState.ALIGN, GraspState.APPROACH) and t < 10:
+        ctl.act(q_with_clamp(arm, 0.0), stopped, t)
+        t += DT
+    last = ctl.transitions[-1]
+    assert last.source is GraspState.APPROACH and 2.0 < last.time_s <= 2.0 + 2 * DT
+    if short_mm < 8.0:
+        assert ctl.state is GraspState.CLOSE and not ctl.limit_reached
+        assert f"stalled {short_mm:.1f} mm short" in last.reason, last.reason
+    else:
+        assert ctl.state is GraspState.ABORT and ctl.limit_reached
+
+
+def test_an_approach_stalled_near_the_seat_but_off_the_line_aborts(arm):
+    ctl = controller(arm, stall_s=2.0)
+    off = Features(True, 0.0, 5.0, SEATED_M + 0.003)  # λ 5 px: more than twice close_px
+    t = 0.0
+    while ctl.state in (GraspState.ALIGN, GraspState.APPROACH) and t < 10:
+        ctl.act(q_with_clamp(arm, 0.0), off, t)
+        t += DT
+    assert ctl.state is GraspState.ABORT and ctl.limit_reached
+
+
 def test_a_held_estimate_stands_still_and_a_lost_wire_searches(arm):
     ctl = controller(arm)
     q = arm.home_q
