@@ -270,3 +270,20 @@ def test_an_arm_at_full_stretch_reaches_along_the_wire_towards_its_shoulder():
         env.close()
     assert r.start["start_below_m"] > 0.29
     assert r.success, (r.reason, r.transitions[-1])
+
+
+@pytest.mark.slow
+def test_an_approach_stopped_by_a_vibrating_wire_between_the_flanges_closes_and_grasps():
+    """Seed 3113, the robot hanging on the wire, the wire vibrating at 40 Hz: its crests hammer
+    the groove's rollers (tens of newtons, the chassis pitching under them) and the approach
+    stalled 2 mm short of "pressed in" ("limit reached").  With the wire between the flanges
+    the loop closes the clamp on it, and the pinch roller seats it."""
+    env = gym.make(sim.ENV_ID, dynamics="hanging").unwrapped
+    try:
+        r = run_episode(env, 3113, images=False, set_name="B")
+    finally:
+        env.close()
+    assert r.start["vibration_hz"] > 30
+    stalled = [tr for tr in r.transitions if "between the groove's flanges" in tr.reason]
+    assert stalled and stalled[0].target is GraspState.CLOSE, r.transitions
+    assert r.success, (r.reason, r.transitions[-1])
