@@ -221,6 +221,15 @@ def test_a_detector_without_detect_is_refused_before_the_episode(plain_env):
         run_episode(plain_env, 101, detector=pathlib.Path("model.npz"))  # a path, not a model
 
 
+def _oracle_episode(seed: int, set_name: str | None, dynamics: str = "fixed"):
+    """One oracle-fed episode without images, in an env of its own."""
+    env = gym.make(sim.ENV_ID, dynamics=dynamics).unwrapped
+    try:
+        return run_episode(env, seed, images=False, set_name=set_name)
+    finally:
+        env.close()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("seed, set_name, hz, mm",
                          [(1001, None, 50.0, 7.0), (1045, "B", 70.0, 5.5)])
@@ -232,11 +241,7 @@ def test_a_vibrating_wire_is_grasped_and_held(seed, set_name, hz, mm):
     the wire seated, 0.5 s).  Before the rollers' contacts were made stiff and the clamp
     self-locking, the wire passed into the rollers and the clamp closed on nothing on 1001; at
     71 Hz it still did, three times, until the step was made finer while the clamp works."""
-    env = gym.make(sim.ENV_ID, dynamics="hanging").unwrapped
-    try:
-        r = run_episode(env, seed, images=False, set_name=set_name)
-    finally:
-        env.close()
+    r = _oracle_episode(seed, set_name, "hanging")
     assert r.start["vibration_amplitude_mm"] > mm and r.start["vibration_hz"] > hz
     assert r.success, (r.reason, r.transitions[-1])
 
@@ -248,11 +253,7 @@ def test_the_approach_keeps_clear_of_the_damper_beside_the_grasp_point():
     approached, the hand drifted 0.12 m along the wire into the weight (a collision, with the
     oracle's exact features); knowing the fittings from ``info["fittings"]``, the loop keeps
     the hand 2 cm clear of them and grasps."""
-    env = gym.make(sim.ENV_ID).unwrapped
-    try:
-        r = run_episode(env, 1015, images=False, set_name="B")
-    finally:
-        env.close()
+    r = _oracle_episode(1015, "B")
     assert r.config["obstacle"] == "clamp"
     assert r.success, (r.reason, r.transitions[-1])
 
@@ -263,11 +264,7 @@ def test_an_arm_at_full_stretch_reaches_along_the_wire_towards_its_shoulder():
     chassis sags as the arm reaches up; the approach stalled with the elbow straight, 16 mm short
     of the seat ("limit reached").  Once the arm comes near full stretch the loop moves the
     groove along the wire towards the shoulder, where the wire is nearer, and grasps."""
-    env = gym.make(sim.ENV_ID, dynamics="hanging").unwrapped
-    try:
-        r = run_episode(env, 1190, images=False, set_name="A")
-    finally:
-        env.close()
+    r = _oracle_episode(1190, "A", "hanging")
     assert r.start["start_below_m"] > 0.29
     assert r.success, (r.reason, r.transitions[-1])
 
@@ -278,11 +275,7 @@ def test_an_approach_stopped_by_a_vibrating_wire_between_the_flanges_closes_and_
     the groove's rollers (tens of newtons, the chassis pitching under them) and the approach
     stalled 2 mm short of "pressed in" ("limit reached").  With the wire between the flanges
     the loop closes the clamp on it, and the pinch roller seats it."""
-    env = gym.make(sim.ENV_ID, dynamics="hanging").unwrapped
-    try:
-        r = run_episode(env, 3113, images=False, set_name="B")
-    finally:
-        env.close()
+    r = _oracle_episode(3113, "B", "hanging")
     assert r.start["vibration_hz"] > 30
     stalled = [tr for tr in r.transitions if "between the groove's flanges" in tr.reason]
     assert stalled and stalled[0].target is GraspState.CLOSE, r.transitions
