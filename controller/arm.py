@@ -295,8 +295,10 @@ class ArmModel:
     def hand_extents(self, q: np.ndarray, us) -> list[tuple[tuple[float, float],
                                                             tuple[np.ndarray, np.ndarray]]]:
         """:meth:`hand_extent` along each unit vector of ``us``, the kinematics computed
-        once."""
+        once (not at all for none)."""
         q = self._check_q(q)
+        if not us:
+            return []
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         boxes = [(fid, self.data.oMf[fid] * T_body_box, half)

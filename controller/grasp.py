@@ -399,8 +399,7 @@ class GraspController:
         the groove along the wire towards the shoulder (the wire's direction from ``f``'s
         θ)."""
         rows, targets = [], []
-        extents = self.arm.hand_extents(q, [u for u, _, _ in self._fittings]) \
-            if self._fittings else []
+        extents = self.arm.hand_extents(q, [u for u, _, _ in self._fittings])
         for (_, f_lo, f_hi), ((lo, hi), (rate_lo, rate_hi)) in zip(self._fittings, extents,
                                                                      strict=True):
             if f_lo + f_hi > lo + hi:  # the fitting on the +u side: the gap ahead of the hand
@@ -584,8 +583,7 @@ class GraspController:
             self._best_depth, self._best_t = f.depth_m, t
         elif t - self._best_t > self.stall_s:
             short = f.depth_m - self.seated_depth_m
-            if (short < self.mouth_m and abs(f.lambda_px) < 2.0 * self.close_px
-                    and abs(f.theta_deg) < 2.0 * self.close_deg):
+            if short < self.mouth_m and self._on_line(f, 2.0):
                 self._go(GraspState.CLOSE, t, f"approach stalled {short * 1000:.1f} mm short of "
                          "the seat, the wire between the groove's flanges: closing on it")
                 return _HAND_ON
@@ -605,8 +603,11 @@ class GraspController:
         elif self._at_depth_since is None:
             self._at_depth_since = t
         k = 2.0 if pressed and t - self._at_depth_since >= self.seat_wait_s else 1.0
-        return (pressed and abs(f.lambda_px) < k * self.close_px
-                and abs(f.theta_deg) < k * self.close_deg)
+        return pressed and self._on_line(f, k)
+
+    def _on_line(self, f: Features, k: float = 1.0) -> bool:
+        """λ and θ within ``k`` times the close tolerances."""
+        return abs(f.lambda_px) < k * self.close_px and abs(f.theta_deg) < k * self.close_deg
 
     def _on_close(self, q: np.ndarray, f: Features, t: float, depth_known: bool) -> _Handled:
         """Close the clamp; VERIFY once it is closed on the wire, a failed grasp when it goes
