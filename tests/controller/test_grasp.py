@@ -35,6 +35,15 @@ def on_wire_q(arm):
     return q_with_clamp(arm, ON_WIRE_RAD)
 
 
+def serve_until_it_leaves_the_approach(ctl, q, f):
+    """Act on the same joints and features from t = 0 until ALIGN and APPROACH are left (at
+    most 10 s)."""
+    t = 0.0
+    while ctl.state in (GraspState.ALIGN, GraspState.APPROACH) and t < 10:
+        ctl.act(q, f, t)
+        t += DT
+
+
 def close_once(ctl, arm, t):
     """From ALIGN with the wire seated: through APPROACH to CLOSE, then the clamp closes and
     VERIFY starts; returns the time after it."""
@@ -180,10 +189,7 @@ def test_an_alignment_that_keeps_improving_does_not_abort(arm):
 def test_an_approach_that_stops_closing_in_aborts_with_limit_reached(arm):
     ctl = controller(arm, stall_s=2.0)
     stopped = Features(True, 0.0, 0.0, 0.15)  # aligned, 50 mm short of the seat, not moving
-    t = 0.0
-    while ctl.state in (GraspState.ALIGN, GraspState.APPROACH) and t < 10:
-        ctl.act(arm.home_q, stopped, t)
-        t += DT
+    serve_until_it_leaves_the_approach(ctl, arm.home_q, stopped)
     assert ctl.state is GraspState.ABORT and ctl.limit_reached
     assert ctl.transitions[-1].source is GraspState.APPROACH
     assert 2.0 < ctl.transitions[-1].time_s <= 2.0 + 2 * DT
@@ -196,10 +202,7 @@ def test_an_approach_stalled_with_the_wire_between_the_flanges_closes_on_it(arm,
     chassis stop such approaches); further out, or off the line, it aborts as before."""
     ctl = controller(arm, stall_s=2.0)
     stopped = Features(True, 0.0, 1.0, SEATED_M + short_mm / 1000)  # λ 1 px: on the line
-    t = 0.0
-    while ctl.state in (GraspState.ALIGN, GraspState.APPROACH) and t < 10:
-        ctl.act(q_with_clamp(arm, 0.0), stopped, t)
-        t += DT
+    serve_until_it_leaves_the_approach(ctl, q_with_clamp(arm, 0.0), stopped)
     last = ctl.transitions[-1]
     assert last.source is GraspState.APPROACH and 2.0 < last.time_s <= 2.0 + 2 * DT
     if short_mm < 8.0:
@@ -212,10 +215,7 @@ def test_an_approach_stalled_with_the_wire_between_the_flanges_closes_on_it(arm,
 def test_an_approach_stalled_near_the_seat_but_off_the_line_aborts(arm):
     ctl = controller(arm, stall_s=2.0)
     off = Features(True, 0.0, 5.0, SEATED_M + 0.003)  # λ 5 px: more than twice close_px
-    t = 0.0
-    while ctl.state in (GraspState.ALIGN, GraspState.APPROACH) and t < 10:
-        ctl.act(q_with_clamp(arm, 0.0), off, t)
-        t += DT
+    serve_until_it_leaves_the_approach(ctl, q_with_clamp(arm, 0.0), off)
     assert ctl.state is GraspState.ABORT and ctl.limit_reached
 
 
