@@ -418,7 +418,7 @@ def run_episode(env, seed: int, detector=None, arm: ArmModel | None = None,
     Parameters
     ----------
     env : GroundWireGraspEnv
-        A ``wiregrasp/GroundWireGrasp-v1`` env (unwrapped).  The loop reads only what its
+        A ``wiregrasp/GroundWireGrasp-v2`` env (unwrapped).  The loop reads only what its
         docstring lists for a controller: observation, info, ``metadata["render_fps"]``,
         ``action_from_velocity``, ``seated_depth_m``, ``range_names``.
     seed : int

@@ -7,7 +7,7 @@ grasping env with Gymnasium under :data:`ENV_ID`.
 Attributes
 ----------
 ENV_ID : str
-    ``"wiregrasp/GroundWireGrasp-v1"``, the Gymnasium id of the grasping env
+    ``"wiregrasp/GroundWireGrasp-v2"``, the Gymnasium id of the grasping env
     (:class:`sim.env.GroundWireGraspEnv`): ``gymnasium.make(sim.ENV_ID)`` makes one, and
     ``gymnasium.make_vec`` several.  The version changes when the world does.
 
@@ -15,7 +15,7 @@ Examples
 --------
 >>> import gymnasium as gym, numpy as np, sim
 >>> sim.ENV_ID
-'wiregrasp/GroundWireGrasp-v1'
+'wiregrasp/GroundWireGrasp-v2'
 >>> env = gym.make(sim.ENV_ID)
 >>> obs, info = env.reset(seed=0, options={"images": False})   # no camera image: quicker
 >>> sorted(obs), obs["image"].shape

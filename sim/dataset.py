@@ -36,6 +36,7 @@ from conventions import atomic_write_bytes
 __all__ = [
     "GENERATOR_VERSION",
     "WORLD_VERSION",
+    "FRAMES_OF_WORLD",
     "LEADING_COLUMNS",
     "DatasetError",
     "Dataset",
@@ -50,7 +51,11 @@ GENERATOR_VERSION = "wiregrasp-sim/2"
 #: The version of the simulated world (docs/CONVENTIONS.md §2): raised whenever a change of
 #: the world changes frames or labels.  A manifest records it (``world_version``; a set written
 #: before the world had a version is world 0), and so does the env's id.
-WORLD_VERSION = 1
+WORLD_VERSION = 2
+#: The world whose camera frames each world renders.  A world that changed only what no camera
+#: sees renders its predecessor's frames pixel for pixel (world 2 mended the rangefinders'
+#: beams), so a model trained on those frames is trained on this world's.
+FRAMES_OF_WORLD = {0: 0, 1: 1, 2: 1}
 LEADING_COLUMNS = (
     "index", "image", "mask", "set", "has_wire", "theta_deg", "lambda_px", "wire_width_px",
     "depth_m",

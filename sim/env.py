@@ -1,4 +1,4 @@
-"""``wiregrasp/GroundWireGrasp-v1``: the arm re-grasps the ground wire, as a Gymnasium env.
+"""``wiregrasp/GroundWireGrasp-v2``: the arm re-grasps the ground wire, as a Gymnasium env.
 
 A thin shell over :class:`sim.frames.FrameMaker`'s scene (the same scene, light, surfaces and
 sensor model as data sets A and B): each episode draws a :class:`~sim.config.FrameConfig` from
@@ -163,7 +163,7 @@ class GroundWireGraspEnv(gym.Env):
         self.render_mode = render_mode
         self.wire_set = wire_set
         self.no_view_fraction = float(no_view_fraction)
-        #: "fixed": the arm's base welded to the world, the wire still (world 1's env);
+        #: "fixed": the arm's base welded to the world, the wire still (the env before the hanging robot);
         #: "hanging": the robot hangs on the wire and swings, the wind blows, the wire
         #: vibrates (:mod:`sim.hanging`)
         self.dynamics = dynamics

@@ -57,6 +57,10 @@ ARM_XML = assets.path(assets.ROBOT_MJCF)
 WIRE_HEIGHT_M = 10.0
 WIRE_MESH_LENGTH_M = 1.0
 HIDDEN_GROUP = 5  # geoms of parked bodies go here; the renderer shows groups 0-2
+#: the geom groups a rangefinder's beam meets: all but the hidden one.  MuJoCo's own rangefinder
+#: sensor casts against every group, so it read the lattices of the tower families not drawn
+#: (world 1's fault); the readings cast their own beams with this mask instead.
+RANGE_GROUPS = np.array([g != HIDDEN_GROUP for g in range(mujoco.mjNGROUP)], np.uint8)
 PARK = np.array([0.0, 0.0, -500.0])
 # Air at 20 C and sea level (ISO 2533 standard atmosphere, 1.204 kg/m3; dynamic viscosity
 # 1.81e-5 Pa s): MuJoCo's fluid forces in a hanging world.
@@ -649,6 +653,7 @@ class WireScene:
         self.range_sensor = next((i for i in rf if names[i] == "range"), None)
         self.fan_sensors = sorted((i for i in rf if names[i] != "range"), key=names.get)
         self.fan_names = [names[i] for i in self.fan_sensors]
+        self._ray_geom = np.zeros(1, np.int32)  # mj_ray's hit geom (unused)
         self.intrinsics = Intrinsics(self.options.width, self.options.height,
                                      float(m.cam_fovy[self.camera_id]))
         self.wire_radius_m = self.options.wire_variants[0].diameter_m / 2
@@ -672,11 +677,21 @@ class WireScene:
         return self.data.cam_xpos[c].copy(), self.data.cam_xmat[c].reshape(3, 3).copy()
 
     def rangefinder_readings(self) -> tuple[float, np.ndarray]:
-        """(central range, fan ranges in ``fan_names`` order) in metres; -1 where no hit."""
+        """(central range, fan ranges in ``fan_names`` order) in metres; -1 where no hit.
+
+        Each beam is cast as MuJoCo's rangefinder casts it (from its site along the site's z
+        axis, its own body excluded), at the current kinematics, against the geoms that exist
+        in the scene: not those of ``HIDDEN_GROUP``.
+        """
         m, d = self.model, self.data
-        val = lambda i: float(d.sensordata[m.sensor_adr[i]])  # noqa: E731
-        central = val(self.range_sensor) if self.range_sensor is not None else -1.0
-        return central, np.array([val(i) for i in self.fan_sensors])
+
+        def beam(sensor: int) -> float:
+            site = m.sensor_objid[sensor]
+            return float(mujoco.mj_ray(m, d, d.site_xpos[site], d.site_xmat[site][2::3],
+                                       RANGE_GROUPS, 1, int(m.site_bodyid[site]), self._ray_geom))
+
+        central = beam(self.range_sensor) if self.range_sensor is not None else -1.0
+        return central, np.array([beam(i) for i in self.fan_sensors])
 
     def wire_axis_world(self) -> tuple[np.ndarray, np.ndarray]:
         """A point on the wire's axis and its unit direction, in world coordinates (the

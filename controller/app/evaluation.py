@@ -14,7 +14,7 @@ from conventions import IMAGE_HEIGHT, IMAGE_WIDTH, theta_error_deg
 from detector import method_names, resolve
 from detector.metrics import oracle_patch_labels
 from sim.contact import contact_sheet, draw_line, draw_text
-from sim.dataset import open_dataset
+from sim.dataset import FRAMES_OF_WORLD, open_dataset
 
 from .errors import UsageError
 from .methods import frame_inputs, make_detector
@@ -63,7 +63,7 @@ def evaluate_dataset(method: str, data: str | Path, model: str | None = None,
     res["set"] = ds.set
     res["world_version"] = ds.world_version
     trained = model_world(det)
-    if trained is not None and trained != ds.world_version:
+    if trained is not None and not same_frames(trained, ds.world_version):
         res["note"] = (f"the model was trained on frames of world {trained}; this set is of "
                        f"world {ds.world_version}")
     if gallery_png is not None:
@@ -83,6 +83,13 @@ def model_world(det) -> int | list | None:
     if not isinstance(training, dict) or not training:
         return None
     return training.get("world_version", 0)
+
+
+def same_frames(trained: int | list, world: int) -> bool:
+    """Whether a model trained in world(s) ``trained`` saw the camera frames of ``world``."""
+    frames = FRAMES_OF_WORLD.get
+    worlds = trained if isinstance(trained, list) else [trained]
+    return all(frames(w, w) == frames(world, world) for w in worlds)
 
 
 def oracle_line_step(det, image, mask):

@@ -6,6 +6,7 @@ import pytest
 
 from sim.config import frame_rng
 from sim.labels import MIN_VISIBLE_PX
+from sim.scene import HIDDEN_GROUP
 
 
 def _mask_line(mask):
@@ -58,6 +59,34 @@ def test_frames_are_deterministic_and_varied(maker):
     c = maker.make(maker.sample(frame_rng(5, "A", 4), "A"))
     assert np.array_equal(a.image, b.image) and a.labels == b.labels
     assert not np.array_equal(a.image, c.image)
+
+
+def test_rangefinders_read_what_is_drawn_and_not_what_is_hidden(maker):
+    """A geom on the central beam 5 cm ahead is read when it is shown and not when it is hidden
+    (world 1 read the hidden lattices of the tower families not drawn)."""
+    maker.make(_clean_cfg(maker, "A", 0))
+    sc = maker.scene
+    m, d = sc.model, sc.data
+    before = sc.rangefinder_readings()
+    g = int(sc.yoke_geoms[0, 0])
+    saved = m.geom_pos[g].copy(), m.geom_size[g].copy(), int(m.geom_group[g])
+    try:
+        site = m.sensor_objid[sc.range_sensor]
+        ahead = d.site_xpos[site] + 0.05 * d.site_xmat[site][2::3]
+        b = m.geom_bodyid[g]
+        m.geom_pos[g] = d.xmat[b].reshape(3, 3).T @ (ahead - d.xpos[b])
+        m.geom_size[g] = [0.01, 0.01, 0.0]
+        m.geom_group[g] = HIDDEN_GROUP
+        mujoco.mj_kinematics(m, d)
+        hidden = sc.rangefinder_readings()
+        m.geom_group[g] = 2
+        shown = sc.rangefinder_readings()
+    finally:
+        m.geom_pos[g], m.geom_size[g], m.geom_group[g] = saved
+        mujoco.mj_kinematics(m, d)
+    assert before[0] == -1.0 or before[0] > 0.05  # nothing nearer than the geom
+    assert hidden[0] == before[0] and np.array_equal(hidden[1], before[1])
+    assert 0.03 < shown[0] < 0.05
 
 
 def test_no_wire_frames_carry_the_sentinel(maker):

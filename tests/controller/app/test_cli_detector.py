@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import detector
-from controller.app.evaluation import evaluate_dataset, format_evaluation, worst_frames
+from controller.app.evaluation import (evaluate_dataset, format_evaluation, same_frames,
+                                       worst_frames)
 from sim.dataset import open_dataset, write_png
 from sim.generate import generate
 
@@ -209,3 +210,8 @@ def test_the_text_report_says_nan_nowhere():
             "depth_m": 0.2, "set": "A", "obstacle": "none", "light_bucket": "normal"}
     text = format_evaluation(detector.evaluate(lambda d: d, [(found, wire)] * 3))
     assert "nan" not in text and "no-wire - (n=0)" in text and "wire 1.000 (n=3)" in text
+
+
+def test_a_model_is_told_apart_only_from_sets_whose_frames_differ():
+    assert same_frames(1, 2) and same_frames([1, 2], 2) and same_frames(2, 2)
+    assert not same_frames(0, 2) and not same_frames([0, 1], 2)
