@@ -379,14 +379,18 @@ def motion_bound_px(T_start_end: np.ndarray, f_px: float, near_m: float,
     return f_px * corner * (angle + trans / max(near_m, 1e-3))
 
 
-def motion_blur(lin: np.ndarray, disp: np.ndarray, max_samples: int = 16) -> np.ndarray:
-    """``lin`` integrated along each pixel's path ``p + s disp(p)``, s in [0, 1] (sampled at
-    one point per 0.75 px of the longest path, 2 to ``max_samples``)."""
+def motion_blur(lin: np.ndarray, disp: np.ndarray, max_samples: int = 16,
+                offset: np.ndarray | None = None) -> np.ndarray:
+    """``lin`` integrated along each pixel's path ``p + offset(p) + s disp(p)``, s in [0, 1]
+    (sampled at one point per 0.75 px of the longest path, 2 to ``max_samples``; no offset:
+    the paths start at their pixels)."""
     longest = float(np.sqrt(np.max(disp[..., 0] ** 2 + disp[..., 1] ** 2)))
     n = int(min(max_samples, max(2, np.ceil(longest / 0.75) + 1)))
     h, w = lin.shape[:2]
     u = np.arange(w, dtype=np.float32)[None, :]
     v = np.arange(h, dtype=np.float32)[:, None]
+    if offset is not None:
+        u, v = u + offset[..., 0], v + offset[..., 1]
     acc = np.zeros_like(lin)
     for k in range(n):
         s = np.float32((k + 0.5) / n)

@@ -55,6 +55,7 @@ from .trees import SPECIES, SPECIES_HEIGHT_M
 
 __all__ = [
     "SETS",
+    "MOTIONS",
     "GenerationOptions",
     "FrameConfig",
     "frame_rng",
@@ -69,6 +70,7 @@ __all__ = [
 ]
 
 SETS = ("A", "B")
+MOTIONS = ("still", "hanging")  # GenerationOptions.motion
 ARM_DQ_MAX = 0.35  # the arm's posture: each joint within ±this (x its half range, at most 1 rad)
 N_TOWER = 3  # the towers of the line within reach: the nearest, and one span either side
 N_TREE = 6
@@ -123,8 +125,15 @@ class GenerationOptions:
     width_px_range: tuple[float, float] = (12.0, 30.0)
     theta_max_deg: float = 60.0
     lambda_max_px: float = 150.0
+    #: "still": the robot's base fixed, the wire at rest (sets A and B as the paper has them);
+    #: "hanging": each frame an instant of the hanging robot, the wind drawn, the wire at a
+    #: phase of its aeolian vibration and the chassis at a phase of its swing, both moving
+    #: during the exposure (sim.hanging.draw_still_motion)
+    motion: str = "still"
 
     def __post_init__(self) -> None:
+        if self.motion not in MOTIONS:
+            raise ValueError(f"motion must be one of {', '.join(MOTIONS)}, not {self.motion!r}")
         if not 0.05 <= self.no_wire_fraction <= 0.2:
             raise ValueError("no_wire_fraction must be within 0.05 and 0.2 (issue 2)")
         if self.width < 64 or self.height < 48:
@@ -234,6 +243,16 @@ class FrameConfig:
     blur_sigma_px: float = 0.0
     vignetting: float = 0.0
     noise_seed: int = 0
+    # The hanging robot at the frame's instant (GenerationOptions.motion "hanging"; zero for a
+    # still frame): the mean wind at the robot and where it blows to (from the wire's axis),
+    # the wire's aeolian vibration at the look point (vertical: amplitude A, frequency f and
+    # the phase phi of A sin(phi) now) and the chassis's roll rate about the wire.
+    wind_mps: float = 0.0
+    wind_direction_deg: float = 0.0
+    vibration_hz: float = 0.0
+    vibration_amplitude_mm: float = 0.0
+    vibration_phase_deg: float = 0.0
+    chassis_roll_rate_degps: float = 0.0
 
     def row(self) -> dict:
         """Flat columns for labels.csv (lists become ``;``-joined numbers)."""

@@ -234,6 +234,7 @@ class GroundWireGraspEnv(gym.Env):
         self._images = True
         self._ae: cam.AutoExposure | None = None
         self._poses: list[np.ndarray] = []  # the camera's pose (CV) after each physics step
+        self._wire_z: list[float] = []  # the wire's rise at the grasp point (m), the same
         self._step_index = 0
         self._sensor_frames = 0  # sensor frames (30 frames/s) exposed so far
         #: seconds of the stages of the last step (physics, colour and id passes, sky,
@@ -367,7 +368,7 @@ class GroundWireGraspEnv(gym.Env):
         hook, self._while_drawing = self._while_drawing, None
         image, seg, T, state = self._maker.render_camera(
             self._cfg, image=self._images, while_drawing=hook, exposure=self._exposure,
-            motion=self._motion, frame_index=self._step_index)
+            motion=self._motion, frame_index=self._step_index, wire_sweep=self._wire_sweep)
         t1 = time.perf_counter()
         self._image, self._seg = image, seg
         central, fan = sc.rangefinder_readings()
@@ -428,6 +429,19 @@ class GroundWireGraspEnv(gym.Env):
                 "cam_rate_radps": float(np.linalg.norm(cam.rotation_vector(T_se[:3, :3]))
                                         / exposure_s)}
         return T_se
+
+    def _wire_sweep(self, exposure_s: float) -> tuple[float, float] | None:
+        """The lowest and highest the wire was over the exposure relative to its place now
+        (m, vertical; its place after every physics step of the last control step,
+        interpolated), or None when it did not move (the fixed world, a still wire)."""
+        zs = self._wire_z
+        if self._hanging is None or len(zs) < 2 or exposure_s <= 0:
+            return None
+        h = self._maker.scene.model.opt.timestep
+        t = (np.arange(len(zs)) - (len(zs) - 1)) * h
+        at = np.linspace(-min(exposure_s, -t[0]), 0.0, 17)
+        z = np.interp(at, t, zs) - zs[-1]
+        return float(z.min()), float(z.max())
 
     def _wind_option(self, options: dict | None, key: str, what: str,
                      low: float = -np.inf) -> float | None:
@@ -512,6 +526,7 @@ class GroundWireGraspEnv(gym.Env):
         self.last_timings = {}
         self._ae = None
         self._poses = []
+        self._wire_z = []
         self._step_index = 0
         self._sensor_frames = 0
         self._speeds = {}
@@ -543,6 +558,7 @@ class GroundWireGraspEnv(gym.Env):
         obstacle = False
         t0 = time.perf_counter()
         self._poses = [self._maker.camera_pose_cv()]
+        self._wire_z = [float(sc.wire_offset[2])]
         for k in range(n):
             if self._hanging is not None:
                 self._hanging.drive(d, self._t + k * h)
@@ -550,6 +566,7 @@ class GroundWireGraspEnv(gym.Env):
             if self._hanging is not None:
                 self._follow_wire()
             self._poses.append(self._maker.camera_pose_cv())
+            self._wire_z.append(float(sc.wire_offset[2]))
             contacts = self._contacts()
             obstacle |= contacts["obstacle_contact"]
             closed = d.qpos[self._clamp_qadr] >= self.clamp_closed_rad

@@ -34,6 +34,7 @@ from .config import (
     sample_frame,
     weather_bucket,
 )
+from .hanging import draw_still_motion, still_wire_sweep, wire_speed_mps
 from .labels import mujoco_to_cv, oracle_label, wire_line_label
 from .light import airlight
 from .render import FrameRenderer
@@ -236,14 +237,22 @@ class FrameMaker:
                              and ids[-1] - ids[0] + 1 == len(ids) else None)
         self._wire_lut = np.zeros(m.ngeom + 1, bool)
         self._wire_lut[np.asarray(self.scene.wire_geom_ids, int) + 1] = True
+        # what a still frame's vibrating wire moves: its drawn pieces at the look point and
+        # its body (the env moves the same pieces by its wire's slide)
+        sc = self.scene
+        self._wire_bodies = np.array([*sc.variant_body_ids, sc.parkable["broken_strand"],
+                                      sc.wire_body_id])
 
     @property
     def n_arm_joints(self) -> int:
         return len(self.scene.arm_joint_ids)
 
     def sample(self, rng: np.random.Generator, set_name: str) -> FrameConfig:
-        return sample_frame(rng, set_name, self.opts, len(self.scene.options.wire_variants),
-                            self.n_arm_joints)
+        cfg = sample_frame(rng, set_name, self.opts, len(self.scene.options.wire_variants),
+                           self.n_arm_joints)
+        if self.opts.motion == "hanging":
+            draw_still_motion(rng, cfg)  # last: a still frame's draws are the same either way
+        return cfg
 
     def _arm_qpos(self, cfg: FrameConfig) -> np.ndarray:
         sc, m = self.scene, self.scene.model
@@ -270,7 +279,8 @@ class FrameMaker:
                       while_drawing: Callable[[], None] | None = None,
                       exposure: Callable[[cam.Meter, float], cam.Exposure] | None = None,
                       motion: Callable[[float], np.ndarray | None] | None = None,
-                      frame_index: int = 0
+                      frame_index: int = 0,
+                      wire_sweep: Callable[[float], tuple[float, float] | None] | None = None
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
         """The camera's image of the current state: ``(image, geom ids, T_world_camera_cv,
         camera state)``; with ``image`` False only the geom ids are rendered, the image is
@@ -281,7 +291,9 @@ class FrameMaker:
         a still frame's, from the config's drawn history); ``motion(exposure_time_s)``: the
         end camera's pose in the exposure's start camera frame, or None (default: the
         config's drawn velocity); ``frame_index``: the frame's noise is drawn afresh from a
-        generator of (``cfg.noise_seed``, ``frame_index``)."""
+        generator of (``cfg.noise_seed``, ``frame_index``); ``wire_sweep(exposure_time_s)``:
+        the lowest and highest the wire was over the exposure relative to its place at the
+        end (m, vertical), or None (default: the config's drawn vibration)."""
         T = self.camera_pose_cv()
         if not image:
             drawing = self.renderer.render_segmentation_async(self.scene.data)
@@ -292,7 +304,8 @@ class FrameMaker:
             return np.zeros((*seg.shape, 3), np.uint8), seg, T, {}
         rgb, seg, depth, prepared = self._render(cfg, T, while_drawing, frame_index)
         t0 = time.perf_counter()
-        out, state = self._camera_image(cfg, rgb, seg, depth, T, prepared, exposure, motion)
+        out, state = self._camera_image(cfg, rgb, seg, depth, T, prepared, exposure, motion,
+                                        wire_sweep)
         self.last_timings["sensor_s"] = time.perf_counter() - t0
         return out, seg, T, state
 
@@ -322,6 +335,11 @@ class FrameMaker:
         T_mj = T_cv.copy()
         T_mj[:3, :3] = mujoco_to_cv(T_cv[:3, :3])  # the same flip converts both ways
         sc.set_camera_pose(T_mj, self._arm_qpos(cfg))
+        # The wire where its vibration has it now (the camera was placed by its rest).
+        a, phase = cfg.vibration_amplitude_mm / 1000.0, np.radians(cfg.vibration_phase_deg)
+        sc.wire_offset = np.array([0.0, 0.0, a * np.sin(phase)])
+        if a:
+            m.body_pos[self._wire_bodies] += sc.wire_offset
         mujoco.mj_forward(m, d)
 
     def camera_pose_cv(self) -> np.ndarray:
@@ -369,7 +387,8 @@ class FrameMaker:
     def _camera_image(self, cfg: FrameConfig, rgb: np.ndarray, seg: np.ndarray,
                       depth: np.ndarray, T: np.ndarray, prepared: dict | None = None,
                       exposure: Callable[[cam.Meter, float], cam.Exposure] | None = None,
-                      motion: Callable[[float], np.ndarray | None] | None = None
+                      motion: Callable[[float], np.ndarray | None] | None = None,
+                      wire_sweep: Callable[[float], tuple[float, float] | None] | None = None
                       ) -> tuple[np.ndarray, dict]:
         """The camera model on the render: (image, camera state).  ``prepared``:
         :meth:`_sky_and_glare` of ``T``, if already computed."""
@@ -386,11 +405,18 @@ class FrameMaker:
             e = cam.still_exposure(meter, unit, cfg.ae_band, cfg.ae_step_ev, cfg.ae_frames)
         else:
             e = exposure(meter, unit)
-        T_se = (motion or self._drawn_motion(cfg))(e.time_s)
+        T_se = (motion or self._drawn_motion(cfg, T))(e.time_s)
+        sweep = (wire_sweep or (lambda t: still_wire_sweep(cfg, t)))(e.time_s)
         disp, blur_px = self._displacement(shot.K, seg, depth, T_se)
-        image, estats = expose(lin, cfg, e, disp, prepared["noise"])
+        offset, sweep_px = None, 0.0
+        if sweep is not None and sweep[1] > sweep[0]:
+            disp, offset, sweep_px = self._wire_motion(shot.K, seg, depth, T, sweep, disp)
+            if offset is not None:
+                blur_px = sweep_px
+        image, estats = expose(lin, cfg, e, disp, prepared["noise"], offset)
         state = {"exposure_s": e.time_s, "gain": e.gain, "ae_error_ev": cam.ae_error_ev(meter, e),
                  "yavg": meter.yavg(e.scale), "motion_blur_px": blur_px,
+                 "wire_sweep_px": sweep_px,
                  "saturated_fraction": meter.saturated(e.scale), **estats, **ostats,
                  "sun_angle_to_view_deg": prepared["sun_angle"]}
         return image, state
@@ -424,12 +450,60 @@ class FrameMaker:
         disp[robot] = 0.0
         return disp, blur_px
 
-    @staticmethod
-    def _drawn_motion(cfg: FrameConfig) -> Callable[[float], np.ndarray | None]:
+    def _wire_motion(self, K: np.ndarray, seg: np.ndarray, depth: np.ndarray, T: np.ndarray,
+                     sweep: tuple[float, float], disp: np.ndarray | None
+                     ) -> tuple[np.ndarray | None, np.ndarray | None, float]:
+        """The wire's own motion over the exposure on top of the camera's ``disp``: the wire
+        was between ``sweep`` (m, vertical, relative to its place at the end) during it, so a
+        pixel saw the wire whenever the wire's image, moved back by the wire's displacement
+        then, covered it.  Each pixel of the wire and of the band it swept (what lies behind
+        it, not the robot) gathers along that path: ``(disp, offset, sweep_px)`` for
+        :func:`sim.camera.motion_blur` (path ``p + offset + s disp``) and the sweep's length on
+        the wire (px, median); ``offset`` None where the sweep stays under half a pixel."""
+        wire = self._wire_lut[seg + 1]
+        if not wire.any():
+            return disp, None, 0.0
+        lo, hi = sweep
+        step = 1e-3
+        T_up = np.eye(4)
+        T_up[:3, 3] = T[:3, :3].T @ np.array([0.0, 0.0, step])
+        z = np.where(seg < 0, np.float32(1e4), depth)
+        g = cam.motion_displacement(K, z, T_up) / np.float32(step)  # px per m of the wire's rise
+        g_wire = g[wire]
+        sweep_px = float(np.median(np.hypot(g_wire[:, 0], g_wire[:, 1]))) * (hi - lo)
+        if sweep_px < 0.5:
+            return disp, None, sweep_px
+        g_mean = g_wire.mean(0)
+        reach = int(np.ceil(max(-lo, hi) * float(np.hypot(*g_mean)))) + 1
+        d = g_mean / max(float(np.hypot(*g_mean)), 1e-9)
+        kernel = np.zeros((2 * reach + 1, 2 * reach + 1), np.uint8)
+        ends = [(int(round(reach + k * reach * d[0])), int(round(reach + k * reach * d[1])))
+                for k in (-1, 1)]
+        cv2.line(kernel, ends[0], ends[1], 1)
+        band = cv2.dilate(wire.astype(np.uint8), kernel) > 0
+        band &= ~self._robot_lut[seg + 1]
+        band &= wire | (z > 0.9 * float(np.median(z[wire])))  # not what stands before it
+        gb = np.where(wire[..., None], g, g_mean.astype(np.float32))[band]
+        out = np.zeros((*seg.shape, 2), np.float32) if disp is None else disp
+        offset = np.zeros((*seg.shape, 2), np.float32)
+        offset[band] = -hi * gb
+        out[band] = (hi - lo) * gb
+        return out, offset, sweep_px
+
+    def _drawn_motion(self, cfg: FrameConfig, T: np.ndarray
+                      ) -> Callable[[float], np.ndarray | None]:
         """A still frame's motion: the config's camera velocity (CV camera frame: m/s, then
-        rad/s) held over the exposure; the end camera's pose in the start camera's frame."""
+        rad/s) and, on a hanging robot, the chassis's roll about the wire (which carries the
+        camera around the wire's axis), held over the exposure; the end camera's pose in the
+        start camera's frame.  ``T``: the camera's pose (world from CV camera)."""
         v = np.asarray(cfg.cam_velocity[:3], dtype=float)
         w = np.asarray(cfg.cam_velocity[3:6], dtype=float)
+        rate = np.radians(cfg.chassis_roll_rate_degps)
+        if rate:
+            point, axis = self.scene.wire_axis_world()
+            R = T[:3, :3]
+            w = w + R.T @ (rate * axis)  # the camera turns with the chassis about the wire
+            v = v + R.T @ np.cross(rate * axis, T[:3, 3] - point)
 
         def motion(t: float) -> np.ndarray | None:
             if not (np.any(v) or np.any(w)):
@@ -454,7 +528,7 @@ class FrameMaker:
         x = x + rng.uniform(-0.2, 0.2, size=len(x)) * spacing
         x = x[rng.uniform(size=len(x)) < 0.8]  # not every site holds a drop at a time
         r_d = cfg.drop_radius_mm / 1000.0 * rng.uniform(0.7, 1.2, size=len(x))
-        z = WIRE_HEIGHT_M - self.scene.wire_radius_m - 0.8 * r_d
+        z = WIRE_HEIGHT_M + self.scene.wire_offset[2] - self.scene.wire_radius_m - 0.8 * r_d
         pts = np.stack([x, np.zeros_like(x), z], axis=1)
         pc = (pts - T[:3, 3]) @ T[:3, :3]  # in the camera frame
         out = []
@@ -516,6 +590,10 @@ class FrameMaker:
             "gw_height_m": round(sc.ground_depth_m, 3),
             "gw_slope_deg": round(float(np.degrees(sc.line_tilt_rad)), 4),
             "sun_angle_to_view_deg": round(sun_angle, 3),
+            # The wire's vibration now (a hanging robot's frame; 0 when still): its rise at the
+            # look point and its upward speed.
+            "wire_offset_mm": round(1000.0 * float(sc.wire_offset[2]), 4),
+            "wire_speed_mps": round(wire_speed_mps(cfg), 5),
             # The gripper's rangefinders (-1: no hit), for the non-vision baseline.
             "range_m": round(central, 5),
             "range_fan_m": ";".join(f"{r:.5f}" for r in fan),
@@ -542,6 +620,7 @@ class FrameMaker:
             "ae_error_ev": round(state["ae_error_ev"], 4),
             "yavg": round(state["yavg"], 2),
             "motion_blur_px": round(state["motion_blur_px"], 3),
+            "wire_sweep_px": round(state.get("wire_sweep_px", 0.0), 3),
             "defocus_px": round(defocus_px, 3),
             "coc_sky_px": round(state["coc_sky_px"], 3),
             "saturated_fraction": round(state["saturated_fraction"], 5),

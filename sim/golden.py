@@ -25,13 +25,16 @@ import assets
 from .config import frame_rng
 from .dataset import WORLD_VERSION
 from .frames import Frame, FrameMaker
+from .hanging import draw_still_motion
 
 __all__ = ["GOLDEN_FRAMES", "GoldenFrame", "render_golden", "golden_dir", "compare",
            "record_differences", "MEAN_TOLERANCE", "FAR_LEVELS", "FAR_SHARE", "MASK_SHARE",
            "RECORD_RTOL"]
 
-#: (set, seed, frame index) of each golden frame: each shows the wire, one an obstacle.
-GOLDEN_FRAMES = (("A", 31, 0), ("A", 31, 5), ("B", 32, 2), ("B", 32, 7))
+#: (set, seed, frame index, motion) of each golden frame: each shows the wire, one an obstacle,
+#: one an instant of the hanging robot (its wire vibrating, ``generate --motion hanging``).
+GOLDEN_FRAMES = (("A", 31, 0, "still"), ("A", 31, 5, "still"), ("B", 32, 2, "still"),
+                 ("B", 32, 7, "still"), ("B", 32, 9, "hanging"))
 MEAN_TOLERANCE = 1.0
 FAR_LEVELS = 24
 FAR_SHARE = 0.002
@@ -45,11 +48,13 @@ class GoldenFrame:
     set: str
     seed: int
     index: int
+    motion: str = "still"
 
 
 def golden_specs() -> list[GoldenFrame]:
     """The golden frames, each with the file name it is kept under."""
-    return [GoldenFrame(f"{s}_{seed}_{i:03d}", s, seed, i) for s, seed, i in GOLDEN_FRAMES]
+    return [GoldenFrame(f"{s}_{seed}_{i:03d}" + ("" if mo == "still" else f"_{mo}"), s, seed, i,
+                        mo) for s, seed, i, mo in GOLDEN_FRAMES]
 
 
 def golden_dir() -> Path:
@@ -72,7 +77,10 @@ def render_golden(maker: FrameMaker | None = None
     try:
         out = []
         for g in golden_specs():
-            cfg = maker.sample(frame_rng(g.seed, g.set, g.index), g.set)
+            rng = frame_rng(g.seed, g.set, g.index)
+            cfg = maker.sample(rng, g.set)
+            if g.motion == "hanging" and maker.opts.motion == "still":
+                draw_still_motion(rng, cfg)
             frame = maker.make(cfg)
             out.append((g, frame, _plain({"config": cfg.row(), "labels": frame.labels})))
         return out

@@ -102,6 +102,9 @@ __all__ = [
     "Imu",
     "Wind",
     "pendulum_estimate",
+    "draw_still_motion",
+    "still_wire_sweep",
+    "wire_speed_mps",
 ]
 
 G = 9.81
@@ -128,6 +131,11 @@ IMU_GYRO_RANGE = math.radians(250.0)
 IMU_ACCEL_RANGE = 2 * G
 IMU_LOW = np.array([-math.pi, -math.pi / 2] + [-IMU_GYRO_RANGE] * 3 + [-IMU_ACCEL_RANGE] * 3,
                    np.float32)
+# A still frame of the hanging robot (draw_still_motion): the chassis's swing as measured in
+# the env (docs/world.md "The swing, measured": the period 1.20 s, the pendulum's estimate 1.19;
+# after the arm lets go in calm air 0.33 to 2.95 deg, half peak to peak).
+SWING_PERIOD_S = 1.20
+SWING_AMPLITUDE_DEG = 3.0
 IMU_NAMES = ("roll_rad", "pitch_rad", "gyro_x_radps", "gyro_y_radps", "gyro_z_radps",
              "accel_x_mps2", "accel_y_mps2", "accel_z_mps2")
 
@@ -447,3 +455,54 @@ class HangingRobot:
 
     def pitch_deg(self, data: mujoco.MjData) -> float:
         return math.degrees(float(data.qpos[self.pitch_qadr]))
+
+
+def draw_still_motion(rng: np.random.Generator, cfg) -> None:
+    """One still frame's instant of the hanging robot, into ``cfg`` (a
+    :class:`sim.config.FrameConfig`; its ``vibration_*``, ``wind_*`` and
+    ``chassis_roll_rate_degps``), drawn from ``rng`` after every other draw of the frame.
+
+    The wind as :meth:`HangingRobot.draw` draws it (uniform from calm to
+    :data:`WORK_WIND_LIMIT_MPS`, its direction uniform), the aeolian vibration it sets up
+    (:func:`aeolian`) at the look point, ``|obstacle_x_m|`` from the fitting beside it (a
+    node), or, with no fitting in view, anywhere along a loop; the vibration's phase now, and
+    the chassis's swing: an amplitude uniform up to :data:`SWING_AMPLITUDE_DEG` at a uniform
+    phase of the measured period (its roll angle is the frame's ``chassis_roll_deg``, drawn
+    with the still world's).
+    """
+    wind = Wind(float(rng.uniform(0.0, WORK_WIND_LIMIT_MPS)),
+                float(rng.uniform(0.0, 2 * math.pi)), int(rng.integers(2**31)))
+    fraction = float(rng.uniform(0.0, 1.0))
+    phase = float(rng.uniform(0.0, 2 * math.pi))
+    along = float(rng.uniform(0.0, 1.0))
+    swing = float(rng.uniform(0.0, SWING_AMPLITUDE_DEG))
+    swing_phase = float(rng.uniform(0.0, 2 * math.pi))
+    loop = aeolian(wind, cfg.gw_catenary_m, 0.0, 1.0, 0.0).loop_m
+    node = abs(cfg.obstacle_x_m) if cfg.obstacle != "none" or not math.isfinite(loop) \
+        else along * loop
+    v = aeolian(wind, cfg.gw_catenary_m, node, fraction, phase)
+    cfg.wind_mps = wind.mean_mps
+    cfg.wind_direction_deg = math.degrees(wind.direction_rad)
+    cfg.vibration_hz = v.frequency_hz
+    cfg.vibration_amplitude_mm = 1000.0 * v.amplitude_m
+    cfg.vibration_phase_deg = math.degrees(phase)
+    cfg.chassis_roll_rate_degps = swing * 2 * math.pi / SWING_PERIOD_S * math.cos(swing_phase)
+
+
+def wire_speed_mps(cfg) -> float:
+    """A still frame's wire's upward speed now (m/s): ``2 pi f A cos(phi)``."""
+    return (2 * math.pi * cfg.vibration_hz * cfg.vibration_amplitude_mm / 1000.0
+            * math.cos(math.radians(cfg.vibration_phase_deg)))
+
+
+def still_wire_sweep(cfg, exposure_s: float, samples: int = 33) -> tuple[float, float]:
+    """Where the wire was during a still frame's exposure, relative to where it is at its end
+    (m, vertical; lowest and highest): its vibration ``A sin(phi + 2 pi f t)`` over the
+    exposure's ``t`` in [-exposure_s, 0]."""
+    a = cfg.vibration_amplitude_mm / 1000.0
+    if a == 0.0 or exposure_s <= 0.0:
+        return 0.0, 0.0
+    phi = math.radians(cfg.vibration_phase_deg)
+    t = np.linspace(-exposure_s, 0.0, samples)
+    z = a * np.sin(phi + 2 * math.pi * cfg.vibration_hz * t) - a * math.sin(phi)
+    return float(z.min()), float(z.max())

@@ -221,13 +221,15 @@ def optical_image(scene_rgb: np.ndarray, background: np.ndarray, depth: np.ndarr
 
 
 def expose(lin: np.ndarray, cfg: FrameConfig, exposure: cam.Exposure,
-           displacement: np.ndarray | None, noise: np.ndarray) -> tuple[np.ndarray, dict]:
+           displacement: np.ndarray | None, noise: np.ndarray,
+           offset: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
     """The camera's uint8 RGB image of the sensor's image ``lin`` with ``exposure``:
-    motion blur along ``displacement`` (px over the exposure, or None), the signal,
+    motion blur along ``displacement`` (px over the exposure, or None; each path starting
+    ``offset`` from its pixel, :func:`sim.camera.motion_blur`), the signal,
     saturation at full scale, shot and read noise (``noise``: the frame's standard normals,
     of ``lin``'s shape), the output gamma and JPEG."""
     if displacement is not None:
-        lin = cam.motion_blur(lin, displacement)
+        lin = cam.motion_blur(lin, displacement, offset=offset)
     y = lin * np.float32(exposure.scale)
     np.clip(y, 0.0, 1.0, out=y)  # the full well
     stats: dict = {}

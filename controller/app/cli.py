@@ -23,6 +23,7 @@ from conventions import IMAGE_HEIGHT, IMAGE_WIDTH, atomic_write_bytes
 from detector import DEFAULT_METHOD, method_names, resolve
 from detector.registry import USER_FORMS, is_user_method
 from detector.samples import POOL_PER_IMAGE
+from sim.config import MOTIONS, GenerationOptions
 from sim.dataset import write_png
 from sim.generate import generate
 from sim.selfmask import build_self_mask
@@ -186,7 +187,8 @@ def _latency(text: str) -> int:
 # ---------------------------------------------------------------------------- generate
 def cmd_generate(args: argparse.Namespace) -> int:
     summary = generate(args.set, args.count, args.seed, args.out, workers=args.workers,
-                       progress=not args.quiet, ray_address=args.ray)
+                       opts=GenerationOptions(motion=args.motion), progress=not args.quiet,
+                       ray_address=args.ray)
     if summary.rendered == 0 and summary.skipped == args.count:
         print(f"{args.out} already holds this complete set ({args.count} frames); nothing to do")
     else:
@@ -452,6 +454,11 @@ def _add_generate(sub) -> None:
     g.add_argument("--seed", required=True, type=_seed, help="seed of the set")
     g.add_argument("--out", required=True, help="directory of the set (created, resumed, or "
                                                 "grown to --count)")
+    g.add_argument("--motion", choices=MOTIONS, default="still",
+                   help="still: the robot's base fixed and the wire at rest (default); hanging: "
+                        "each frame an instant of the robot hanging on the wire, the wind "
+                        "drawn, the wire vibrating and the chassis swinging, both blurring the "
+                        "frame by their motion and recorded per frame (docs/world.md)")
     _workers_option(g)
     _ray_option(g)
     _common(g)

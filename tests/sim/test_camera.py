@@ -106,6 +106,18 @@ def test_motion_blur_smears_along_the_path():
     assert (row > 0.05).sum() >= 7 and row[32:41].sum() == pytest.approx(1.0, abs=0.02)
 
 
+def test_motion_blur_paths_start_at_their_offset():
+    img = np.zeros((40, 80, 3), np.float32)
+    img[:, 40] = 1.0
+    disp = np.zeros((40, 80, 2), np.float32)
+    disp[..., 0] = 8.0
+    offset = np.zeros_like(disp)
+    offset[..., 0] = -8.0
+    row = cam.motion_blur(img, disp, offset=offset)[20, :, 0]
+    assert row.sum() == pytest.approx(1.0, rel=1e-3)
+    assert row[40:49].sum() == pytest.approx(1.0, abs=0.02)  # from p - 8 to p: the other side
+
+
 def test_jpeg_is_opencvs_encoder():
     rng = np.random.default_rng(0)
     img = cv2.GaussianBlur(rng.integers(0, 256, (240, 320, 3), dtype=np.uint8), (0, 0), 2)
@@ -281,6 +293,33 @@ def test_motion_blur_grows_with_the_camera_speed(maker):
     assert blur[0] == 0.0 and blur[0] < blur[1] < blur[2]
     assert blur[2] == pytest.approx(F_PX * 1.0 * f.labels["exposure_s"], rel=0.2)
     assert sharp[0] > sharp[1] > sharp[2]
+
+
+def test_a_vibrating_wire_blurs_across_its_sweep_and_nowhere_else(maker):
+    """At dusk (a long exposure) a wire vibrating 8 mm at 40 Hz sweeps its whole peak to peak
+    during the exposure: its image smears over the sweep, and nothing else in the frame moves
+    (the camera is still)."""
+    cfg = _find(maker, "A", lambda c: c.sun_elevation_deg < 0 and c.has_wire_intended
+                and c.obstacle == "none")
+    base = dataclasses.replace(cfg, cam_velocity=[0.0] * 6, jpeg_quality=100, shot_noise=0.0,
+                               read_noise=0.0, tilt_deg=35.0)
+    still = maker.make(base)
+    moving = maker.make(dataclasses.replace(base, vibration_hz=40.0, vibration_amplitude_mm=8.0,
+                                            vibration_phase_deg=0.0))
+    assert moving.labels["exposure_s"] >= 0.025  # a whole period
+    assert still.labels["wire_sweep_px"] == 0.0 and still.labels["motion_blur_px"] == 0.0
+    sweep = moving.labels["wire_sweep_px"]
+    assert sweep > 6 and moving.labels["motion_blur_px"] == sweep
+    assert moving.labels["lambda_px"] == still.labels["lambda_px"]  # at its rest now
+    assert moving.labels["wire_speed_mps"] == pytest.approx(2 * np.pi * 40 * 0.008, rel=1e-3)
+    diff = np.abs(moving.image.astype(int) - still.image.astype(int)).max(axis=2)
+    side = 2 * int(np.ceil(sweep)) + 17  # the sweep either way and JPEG's 8 x 8 blocks
+    near = cv2.dilate(still.mask, np.ones((side, side), np.uint8)) > 0
+    assert diff[~near].max() <= 2
+    assert diff[still.mask > 0].mean() > 10
+    # the smear reaches past the wire's edges into what lies behind it
+    beyond = (diff > 10) & (cv2.dilate(still.mask, np.ones((3, 3), np.uint8)) == 0)
+    assert beyond.sum() > 0.1 * (still.mask > 0).sum()
 
 
 def test_a_wet_wire_shows_drops_under_it(maker):

@@ -2,6 +2,8 @@
 vibration, the IMU, the reset options."""
 
 import math
+from dataclasses import asdict
+from types import SimpleNamespace
 
 import gymnasium as gym
 import mujoco
@@ -10,14 +12,21 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import sim
+from sim.config import GenerationOptions, frame_rng, sample_frame
 from sim.hanging import (
     AEOLIAN_WIND_MPS,
     IMU_NAMES,
+    SWING_AMPLITUDE_DEG,
+    SWING_PERIOD_S,
     WORK_WIND_LIMIT_MPS,
     Wind,
     aeolian,
+    draw_still_motion,
     pendulum_estimate,
+    still_wire_sweep,
+    wire_speed_mps,
 )
+from sim.line import GW_DIAMETER_MM
 from sim.scene import ARM_PREFIX
 
 
@@ -229,3 +238,67 @@ def test_fixed_world_has_no_wind_and_no_imu():
         e.close()
     with pytest.raises(ValueError, match="dynamics must be one of"):
         gym.make(sim.ENV_ID, dynamics="swinging")
+
+
+MOTION_FIELDS = {"wind_mps", "wind_direction_deg", "vibration_hz", "vibration_amplitude_mm",
+                 "vibration_phase_deg", "chassis_roll_rate_degps"}
+
+
+def _still_and_moving(seed, set_name, i):
+    opts = GenerationOptions()
+    still = sample_frame(frame_rng(seed, set_name, i), set_name, opts, 4, 6)
+    rng = frame_rng(seed, set_name, i)
+    moving = sample_frame(rng, set_name, opts, 4, 6)
+    draw_still_motion(rng, moving)
+    return still, moving
+
+
+def test_a_hanging_frame_is_the_still_frame_with_the_motion_drawn_after_it():
+    still, moving = _still_and_moving(5, "B", 3)
+    a, b = asdict(still), asdict(moving)
+    assert {k for k in a if a[k] != b[k]} <= MOTION_FIELDS
+    assert all(a[k] == 0.0 for k in MOTION_FIELDS)
+    assert moving.wind_mps > 0 and moving.chassis_roll_rate_degps != 0
+
+
+def test_hanging_frames_draw_the_wind_the_vibration_and_the_swing_in_their_ranges():
+    d = GW_DIAMETER_MM / 1000.0
+    vibrating = 0
+    for i in range(300):
+        c = _still_and_moving(8, "A", i)[1]
+        assert 0.0 <= c.wind_mps <= WORK_WIND_LIMIT_MPS
+        cross = abs(c.wind_mps * math.sin(math.radians(c.wind_direction_deg)))
+        if AEOLIAN_WIND_MPS[0] <= cross <= AEOLIAN_WIND_MPS[1]:
+            assert c.vibration_hz == pytest.approx(0.185 * cross / d)
+        else:
+            assert c.vibration_hz == 0.0 and c.vibration_amplitude_mm == 0.0
+        assert 0.0 <= c.vibration_amplitude_mm <= 1000 * d / 2 + 1e-9  # one diameter p-p
+        vibrating += c.vibration_amplitude_mm > 0
+        top = math.radians(SWING_AMPLITUDE_DEG) * 2 * math.pi / SWING_PERIOD_S
+        assert abs(math.radians(c.chassis_roll_rate_degps)) <= top + 1e-9
+    assert 0.2 < vibrating / 300 < 0.9
+
+
+def test_a_still_frames_wire_sweep_is_its_vibration_over_the_exposure():
+    c = SimpleNamespace(vibration_amplitude_mm=8.0, vibration_hz=40.0, vibration_phase_deg=0.0)
+    lo, hi = still_wire_sweep(c, 0.025)  # a whole period: the peak to peak
+    assert lo == pytest.approx(-0.008, abs=1e-4) and hi == pytest.approx(0.008, abs=1e-4)
+    speed = wire_speed_mps(c)
+    assert speed == pytest.approx(2 * math.pi * 40 * 0.008)
+    lo, hi = still_wire_sweep(c, 1e-4)  # a short one: rising at that speed, so lower before
+    assert hi == pytest.approx(0.0, abs=1e-9) and lo == pytest.approx(-speed * 1e-4, rel=0.01)
+    assert still_wire_sweep(SimpleNamespace(vibration_amplitude_mm=0.0, vibration_hz=0.0,
+                                            vibration_phase_deg=0.0), 0.03) == (0.0, 0.0)
+
+
+def test_the_envs_wire_sweep_is_the_wires_path_over_the_exposure(env):
+    env.reset(seed=0, options={"images": False, "wind_mps": 0.0})
+    h = env._maker.scene.model.opt.timestep
+    t = np.arange(26) * h - 25 * h  # the last control step's physics steps, to now
+    env._wire_z = list(0.004 * np.sin(2 * math.pi * 40.0 * t))
+    lo, hi = env._wire_sweep(0.025)  # a whole period: the swing's both ends
+    assert lo == pytest.approx(-0.004, abs=3e-4) and hi == pytest.approx(0.004, abs=3e-4)
+    lo, hi = env._wire_sweep(0.004)  # rising through its rest at the end: lower before
+    assert hi == pytest.approx(0.0, abs=1e-9) and -0.0045 < lo < -0.003
+    env._wire_z = [0.001] * 26
+    assert env._wire_sweep(0.025) == (0.0, 0.0)

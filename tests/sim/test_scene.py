@@ -89,6 +89,19 @@ def test_rangefinders_read_what_is_drawn_and_not_what_is_hidden(maker):
     assert 0.03 < shown[0] < 0.05
 
 
+def test_a_vibrating_wires_labels_and_mask_follow_it(maker):
+    cfg = _clean_cfg(maker, "A", 1)
+    cfg.tilt_deg = 30.0  # its vertical motion shows across the image
+    rest = maker.make(cfg)
+    cfg.vibration_hz, cfg.vibration_amplitude_mm, cfg.vibration_phase_deg = 30.0, 8.0, 90.0
+    up = maker.make(cfg)  # 8 mm above its rest now, at the top of its swing
+    assert up.labels["wire_offset_mm"] == 8.0 and abs(up.labels["wire_speed_mps"]) < 1e-6
+    _, lam = _mask_line(up.mask)
+    assert abs(lam - up.labels["lambda_px"]) <= 2.0
+    assert abs(up.labels["lambda_px"] - rest.labels["lambda_px"]) > 3.0
+    assert rest.labels["wire_offset_mm"] == 0.0
+
+
 def test_no_wire_frames_carry_the_sentinel(maker):
     cfg = maker.sample(frame_rng(8, "B", 0), "B")
     cfg.has_wire_intended = False
