@@ -163,7 +163,7 @@ class GroundWireGraspEnv(gym.Env):
         self.render_mode = render_mode
         self.wire_set = wire_set
         self.no_view_fraction = float(no_view_fraction)
-        #: "fixed": the arm's base welded to the world, the wire still (the env before the hanging robot);
+        #: "fixed": the arm's base welded to the world, the wire still (the default);
         #: "hanging": the robot hangs on the wire and swings, the wind blows, the wire
         #: vibrates (:mod:`sim.hanging`)
         self.dynamics = dynamics

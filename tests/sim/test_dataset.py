@@ -277,3 +277,27 @@ def test_cli_refusal_is_one_line(cli, reference):
     r = cli("generate", "--set", "B", "--count", str(N), "--seed", "3", "--out", str(reference))
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "different data set" in r.stderr
+
+
+def test_a_set_of_the_hanging_robot_is_the_still_set_with_its_motion_recorded(reference,
+                                                                            tmp_path):
+    out = tmp_path / "hanging"
+    generate("A", N, 3, out, workers=1, opts=GenerationOptions(motion="hanging"),
+             progress=False)
+    still, moving = open_dataset(reference), open_dataset(out)
+    assert json.loads((out / "manifest.json").read_text())["config"]["motion"] == "hanging"
+    for k in range(N):
+        a, b = still.rows[k], moving.rows[k]
+        for col in ("sun_elevation_deg", "view_psi_deg", "obstacle", "cam_velocity", "wet"):
+            assert a[col] == b[col], (k, col)
+        assert float(a["wind_mps"]) == 0.0 and float(b["wind_mps"]) > 0.0
+        rise = float(b["vibration_amplitude_mm"]) * np.sin(np.radians(
+            float(b["vibration_phase_deg"])))
+        assert float(b["wire_offset_mm"]) == pytest.approx(rise, abs=1e-3)
+    assert any(float(r["vibration_amplitude_mm"]) > 0 for r in moving.rows)
+    before = _files(out)
+    with pytest.raises(DatasetError, match=r"different data set \(config differ\)"):
+        generate("A", N + 1, 3, out, workers=1, progress=False)  # a still frame's options
+    assert _files(out) == before
+    with pytest.raises(ValueError, match="motion must be one of still, hanging"):
+        GenerationOptions(motion="swinging")

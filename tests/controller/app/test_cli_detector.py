@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 import detector
-from controller.app.evaluation import (evaluate_dataset, format_evaluation, same_frames,
-                                       worst_frames)
+from controller.app.evaluation import evaluate_dataset, format_evaluation, same_frames, worst_frames
 from sim.dataset import open_dataset, write_png
 from sim.generate import generate
 
