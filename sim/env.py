@@ -513,6 +513,14 @@ class GroundWireGraspEnv(gym.Env):
             self._wire_rest = m.body_pos[self._wire_bodies].copy()
             self._hanging.settle_wire(d)
             self._follow_wire()
+            # The episode's config records the draws as a still frame of the hanging robot
+            # records its own (sim.config.FrameConfig): the wire's phase at the start.
+            vib = self._hanging.vibration
+            cfg.wind_mps = hanging["wind_mps"]
+            cfg.wind_direction_deg = hanging["wind_direction_deg"]
+            cfg.vibration_hz = vib.frequency_hz
+            cfg.vibration_amplitude_mm = 1000.0 * vib.amplitude_m
+            cfg.vibration_phase_deg = float(np.degrees(vib.phase_rad - np.pi / 2) % 360.0)
         self._q_ref = d.qpos[self._qadr].copy()
         d.ctrl[:] = self._q_ref
         mujoco.mj_forward(m, d)

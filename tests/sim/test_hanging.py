@@ -302,3 +302,14 @@ def test_the_envs_wire_sweep_is_the_wires_path_over_the_exposure(env):
     assert hi == pytest.approx(0.0, abs=1e-9) and -0.0045 < lo < -0.003
     env._wire_z = [0.001] * 26
     assert env._wire_sweep(0.025) == (0.0, 0.0)
+
+
+def test_the_episodes_config_records_its_wind_and_vibration(env):
+    """What an episode's row records of its config is the wind and the vibration it drew (a
+    still frame's columns of the same names would otherwise read calm)."""
+    _, info = env.reset(seed=4, options={"images": False, "wind_mps": 5.0,
+                                         "wind_direction_deg": 90.0})
+    c, h = info["config"], info["hanging"]
+    assert h["vibration_amplitude_mm"] > 0
+    for k in ("wind_mps", "wind_direction_deg", "vibration_hz", "vibration_amplitude_mm"):
+        assert float(c[k]) == pytest.approx(h[k], rel=1e-5, abs=1e-9), k
