@@ -468,6 +468,13 @@ class FrameMaker:
         T_up = np.eye(4)
         T_up[:3, 3] = T[:3, :3].T @ np.array([0.0, 0.0, step])
         z = np.where(seg < 0, np.float32(1e4), depth)
+        sub = (slice(None, None, 8), slice(None, None, 8))  # first on every 8th pixel: cheap
+        wire_s = wire[sub]
+        if wire_s.any():
+            g_s = cam.motion_displacement(_sub_K(K, 8), np.ascontiguousarray(z[sub]), T_up)
+            rough = float(np.median(np.hypot(*g_s[wire_s].T))) * 8.0 / step * (hi - lo)
+            if rough < 0.25:  # well under the half pixel that blurs
+                return disp, None, rough
         g = cam.motion_displacement(K, z, T_up) / np.float32(step)  # px per m of the wire's rise
         g_wire = g[wire]
         sweep_px = float(np.median(np.hypot(g_wire[:, 0], g_wire[:, 1]))) * (hi - lo)
