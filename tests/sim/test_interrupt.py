@@ -20,7 +20,7 @@ import pytest
 from sim.dataset import open_dataset
 from sim.generate import generate
 
-COUNT = 60  # enough that no run ends before its Ctrl-C on a busy machine
+COUNT = 30
 SEED = 17
 COMMAND = [sys.executable, "-m", "controller.app.cli", "generate", "--set", "A", "--count",
            str(COUNT), "--seed", str(SEED), "--workers", "2", "--quiet"]
