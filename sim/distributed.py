@@ -57,9 +57,12 @@ def interrupts_held() -> Iterator[None]:
     process holds a Ctrl-C back too while the block runs (one taken half-way through starting
     a worker would leave that worker to die on a truncated start-up message, with a traceback)
     and raises it, as KeyboardInterrupt, when the block ends: none is lost.  Where signals
-    cannot be set (outside the main thread, or without signal masks) it does nothing."""
+    cannot be set (outside the main thread, or without signal masks), or where this process
+    ignores Ctrl-C (a command started in the background by a shell without job control: its
+    workers inherit that and ignore it too), it does nothing."""
     if threading.current_thread() is not threading.main_thread() or \
-            not hasattr(signal, "pthread_sigmask"):
+            not hasattr(signal, "pthread_sigmask") or \
+            signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         yield
         return
     # multiprocessing starts its resource tracker with SIGINT blocked and unblocks it after:

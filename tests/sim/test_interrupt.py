@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from sim.dataset import open_dataset
+from sim.distributed import interrupts_held
 from sim.generate import generate
 
 COUNT = 30
@@ -25,6 +26,14 @@ SEED = 17
 COMMAND = [sys.executable, "-m", "controller.app.cli", "generate", "--set", "A", "--count",
            str(COUNT), "--seed", str(SEED), "--workers", "2", "--quiet"]
 BOUND_S = 300.0  # generous: the machine may be busy
+
+
+def _as_from_a_terminal() -> None:
+    """In the command's process before it starts: Ctrl-C at its default, as a command typed at
+    a terminal has it.  A suite run in the background by a shell without job control ignores
+    SIGINT, and a child inherits that: the command would rightly ignore the test's Ctrl-C and
+    run to its end (exit 0, nothing on stderr)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _parts(out: Path) -> int:
@@ -81,7 +90,8 @@ def _ctrl_c(proc: subprocess.Popen) -> tuple[int, str]:
 def _interrupted_run(out: Path, moment: str) -> tuple[int, str]:
     """One run of the command, Ctrl-C'd at ``moment``; its exit status and stderr."""
     proc = subprocess.Popen([*COMMAND, "--out", str(out)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_as_from_a_terminal)
     have = _parts(out)
     if moment == "pool starting":  # the folder's first run: the manifest comes just before
         _wait_for(proc, (out / "manifest.json").exists, "the manifest was written")
@@ -125,3 +135,31 @@ def test_ctrl_c_with_workers_is_one_line_and_the_run_resumes(tmp_path):
         assert (out / sub).read_bytes() == (at_once / sub).read_bytes()
     assert sorted(p.relative_to(out) for p in out.rglob("*")) == \
         sorted(p.relative_to(at_once) for p in at_once.rglob("*"))
+
+
+def test_a_ctrl_c_ignored_by_the_command_is_ignored_while_workers_start():
+    # before: the block that holds Ctrl-C back while workers start put its own handler in
+    # place of an ignored SIGINT, so a command run in the background (SIGINT ignored) was
+    # interrupted if the signal came then, and at no other moment
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        try:
+            with interrupts_held():
+                os.kill(os.getpid(), signal.SIGINT)
+        except KeyboardInterrupt:
+            pytest.fail("an ignored Ctrl-C was raised when the workers had started")
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def test_a_ctrl_c_while_workers_start_is_raised_when_they_have():
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with interrupts_held():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.01)  # held back: the block is not left early
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
