@@ -201,8 +201,6 @@ class GroundWireGraspEnv(gym.Env):
         #: readings in ``obs["imu"]``
         self._hanging = HangingRobot(m) if dynamics == "hanging" else None
         self.imu_names = list(IMU_NAMES) if self._hanging else []
-        # the wire's drawn pieces that follow its slide (the stranded meshes, a broken strand)
-        self._wire_bodies = np.array([*sc.variant_body_ids, sc.parkable["broken_strand"]])
         name = lambda t, s: mujoco.mj_name2id(m, t, ARM_PREFIX + s)  # noqa: E731
         self._clamp_joint = name(mujoco.mjtObj.mjOBJ_JOINT, "clamp")
         self._clamp_qadr = m.jnt_qposadr[self._clamp_joint]
@@ -510,7 +508,7 @@ class GroundWireGraspEnv(gym.Env):
                                          heading)
             hanging.update(self._hanging.apply(cfg.look_x_m + cfg.chassis_x_m,
                                                cfg.gw_catenary_m, abs(cfg.obstacle_x_m)))
-            self._wire_rest = m.body_pos[self._wire_bodies].copy()
+            self._wire_rest = m.body_pos[self._maker.scene.wire_piece_ids].copy()
             self._hanging.settle_wire(d)
             self._follow_wire()
             # The episode's config records the draws as a still frame of the hanging robot
@@ -566,15 +564,15 @@ class GroundWireGraspEnv(gym.Env):
         obstacle = False
         t0 = time.perf_counter()
         self._poses = [self._maker.camera_pose_cv()]
-        self._wire_z = [float(sc.wire_offset[2])]
+        self._wire_z = [float(sc.wire_offset[2])] if self._hanging is not None else []
         for k in range(n):
             if self._hanging is not None:
                 self._hanging.drive(d, self._t + k * h)
             mujoco.mj_step(m, d)
             if self._hanging is not None:
                 self._follow_wire()
+                self._wire_z.append(float(sc.wire_offset[2]))
             self._poses.append(self._maker.camera_pose_cv())
-            self._wire_z.append(float(sc.wire_offset[2]))
             contacts = self._contacts()
             obstacle |= contacts["obstacle_contact"]
             closed = d.qpos[self._clamp_qadr] >= self.clamp_closed_rad
@@ -614,7 +612,7 @@ class GroundWireGraspEnv(gym.Env):
         labels and the seat, where the wire's slide has moved it."""
         sc = self._maker.scene
         offset = self._hanging.wire_offset(sc.data)
-        sc.model.body_pos[self._wire_bodies] = self._wire_rest + offset
+        sc.model.body_pos[sc.wire_piece_ids] = self._wire_rest + offset
         sc.wire_offset = offset
 
     def _motion_info(self) -> dict:

@@ -240,8 +240,7 @@ class FrameMaker:
         # what a still frame's vibrating wire moves: its drawn pieces at the look point and
         # its body (the env moves the same pieces by its wire's slide)
         sc = self.scene
-        self._wire_bodies = np.array([*sc.variant_body_ids, sc.parkable["broken_strand"],
-                                      sc.wire_body_id])
+        self._wire_bodies = np.append(sc.wire_piece_ids, sc.wire_body_id)
 
     @property
     def n_arm_joints(self) -> int:

@@ -103,6 +103,7 @@ __all__ = [
     "Wind",
     "pendulum_estimate",
     "draw_still_motion",
+    "draw_wind",
     "still_wire_sweep",
     "wire_speed_mps",
 ]
@@ -218,6 +219,15 @@ def aeolian(wind: Wind, gw_catenary_m: float, node_distance_m: float, fraction: 
     antinode = fraction * d / 2  # one diameter peak to peak at most
     amp = antinode * abs(math.sin(math.pi * node_distance_m / loop))
     return Vibration(f, amp, phase_rad, loop, antinode)
+
+
+def draw_wind(rng: np.random.Generator) -> tuple[Wind, float, float]:
+    """A wind and its vibration's draws, the same for an episode and a still frame: the
+    wind (mean uniform from calm to :data:`WORK_WIND_LIMIT_MPS`, direction uniform, its gusts'
+    seed), then the vibration's share of its largest antinode and its phase (rad)."""
+    wind = Wind(float(rng.uniform(0.0, WORK_WIND_LIMIT_MPS)),
+                float(rng.uniform(0.0, 2 * math.pi)), int(rng.integers(2**31)))
+    return wind, float(rng.uniform(0.0, 1.0)), float(rng.uniform(0.0, 2 * math.pi))
 
 
 class Imu:
@@ -337,15 +347,11 @@ class HangingRobot:
              node_distance_m: float, direction_deg: float | None = None) -> dict:
         """The episode's wind and vibration, drawn from ``rng`` (always the same number of
         draws: a given ``wind_mps`` or ``direction_deg`` changes no other draw)."""
-        drawn = float(rng.uniform(0.0, WORK_WIND_LIMIT_MPS))
-        direction = float(rng.uniform(0.0, 2 * math.pi))
-        if direction_deg is not None:
-            direction = math.radians(float(direction_deg))
-        gust_seed = int(rng.integers(2**31))
-        fraction = float(rng.uniform(0.0, 1.0))
-        phase = float(rng.uniform(0.0, 2 * math.pi))
-        mean = drawn if wind_mps is None else float(wind_mps)
-        self.wind = Wind(mean, direction, gust_seed)
+        drawn, fraction, phase = draw_wind(rng)
+        direction = drawn.direction_rad if direction_deg is None else \
+            math.radians(float(direction_deg))
+        mean = drawn.mean_mps if wind_mps is None else float(wind_mps)
+        self.wind = Wind(mean, direction, drawn.gust_seed)
         self.model.opt.wind[:] = self.wind.vector()
         self.vibration = aeolian(self.wind, gw_catenary_m, node_distance_m, fraction, phase)
         v = self.vibration
@@ -470,10 +476,7 @@ def draw_still_motion(rng: np.random.Generator, cfg) -> None:
     phase of the measured period (its roll angle is the frame's ``chassis_roll_deg``, drawn
     with the still world's).
     """
-    wind = Wind(float(rng.uniform(0.0, WORK_WIND_LIMIT_MPS)),
-                float(rng.uniform(0.0, 2 * math.pi)), int(rng.integers(2**31)))
-    fraction = float(rng.uniform(0.0, 1.0))
-    phase = float(rng.uniform(0.0, 2 * math.pi))
+    wind, fraction, phase = draw_wind(rng)
     along = float(rng.uniform(0.0, 1.0))
     swing = float(rng.uniform(0.0, SWING_AMPLITUDE_DEG))
     swing_phase = float(rng.uniform(0.0, 2 * math.pi))

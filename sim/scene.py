@@ -577,6 +577,9 @@ class WireScene:
             + [f"tower_{i}" for i in range(N_TOWER)]
             + [f"tree_{i}" for i in range(N_TREE)]
         }
+        #: the wire's drawn pieces at the look point, which go where the wire goes (its
+        #: stranded meshes, a broken strand); the wire's own body besides them
+        self.wire_piece_ids = np.array([*self.variant_body_ids, self.parkable["broken_strand"]])
         self._geom_group0 = m.geom_group.copy()
         self._body_geoms = {
             b: np.flatnonzero(m.geom_bodyid == b)
