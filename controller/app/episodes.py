@@ -216,7 +216,7 @@ def episode_row(task: EpisodeTask, res) -> dict:
     row = {
         "episode": task.index, "seed": task.seed, "set": res.set, "features": spec.features,
         "method": spec.method if spec.features == "detector" else "", "source": spec.label,
-        "success": int(res.success), "reason": res.reason,
+        "dynamics": task.dynamics, "success": int(res.success), "reason": res.reason,
         "time_to_grasp_s": _fmt(res.time_s, 2) if res.success else "",
         "sim_time_s": _fmt(res.time_s, 2), "wall_s": _fmt(res.wall_s, 2),
         "realtime_factor": _fmt(res.time_s / res.wall_s if res.wall_s > 0 else float("nan"), 3),
@@ -352,10 +352,18 @@ def _group(rows: list[dict]) -> dict:
             "median_time_to_grasp_s": statistics.median(times) if times else float("nan")}
 
 
+def _hanging(row: dict) -> bool:
+    """Was the episode of ``row`` the hanging robot's?  A row without its ``dynamics`` (an
+    earlier version's) was when it records a wind."""
+    dynamics = row.get("dynamics", "")
+    return dynamics == "hanging" if dynamics else row.get("wind_mps", "") != ""
+
+
 def _by_wind(rows: list[dict]) -> dict:
     """A hanging robot's episodes by mean wind (2 m/s buckets) and by whether the wire
-    vibrated at the grasp point; nothing for the fixed world's rows."""
-    if not rows or any(r.get("wind_mps", "") == "" for r in rows):
+    vibrated at the grasp point; nothing for the fixed world's rows (calm: their
+    ``wind_mps`` is 0)."""
+    if not rows or not all(_hanging(r) for r in rows):
         return {}
     edges = WIND_BUCKETS_MPS
     by_wind = {}

@@ -26,6 +26,8 @@ def test_the_default_detector_in_the_loop_writes_rows_and_their_summary(run):
     s = json.loads((out / "s.json").read_text())
     assert json.loads((out / "report" / "summary.json").read_text()) == s
     assert s["episodes"] == 2 and s["source"]["method"] == "ahsl-plus"  # the default
+    assert "by_wind" not in s and "by mean wind" not in p.stdout  # the fixed world is calm
+    assert not (out / "report" / "by_wind.png").exists()
     with (out / "report" / "episodes.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["seed"] for r in rows] == ["7", "8"] and [r["set"] for r in rows] == ["A", "B"]

@@ -6,8 +6,8 @@ from controller.app.episodes import summarise
 from controller.app.windplot import by_wind_lines, plot_by_wind
 
 
-def _row(seed, wind, amp, ok):
-    return {"seed": seed, "set": "A", "success": int(ok), "reason": "grasped" if ok else
+def _row(seed, wind, amp, ok, dynamics="hanging"):
+    return {"seed": seed, "set": "A", "dynamics": dynamics, "success": int(ok), "reason": "grasped" if ok else
             "closed on nothing", "time_to_grasp_s": "7.0" if ok else "", "realtime_factor": "2",
             "found_rate": "", "wind_mps": wind, "vibration_amplitude_mm": amp}
 
@@ -29,6 +29,12 @@ def test_buckets_split_by_wind_and_by_the_wires_motion(tmp_path):
 
 
 def test_the_fixed_worlds_rows_have_no_wind_buckets():
-    rows = [{**_row(1, "", "", True), "wind_mps": ""}]
+    # before: the fixed world's rows, calm (wind 0), were put in the 0-2 m/s bucket
+    rows = [_row(1, 0.0, 0.0, True, dynamics="fixed"), _row(2, 0.0, 0.0, False, "fixed")]
     s = summarise(rows)
     assert "by_wind" not in s and by_wind_lines({"x": s}) == []
+    # an earlier version's rows, without their dynamics: the fixed world's had no wind
+    old = [{k: v for k, v in _row(1, "", "", True).items() if k != "dynamics"}]
+    assert "by_wind" not in summarise(old)
+    older_hanging = [{k: v for k, v in _row(1, 3.0, 0.0, True).items() if k != "dynamics"}]
+    assert summarise(older_hanging)["by_wind"]["2-4 m/s"]["episodes"] == 1
