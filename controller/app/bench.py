@@ -7,10 +7,10 @@
   patch and scikit-learn's ``SVC.predict``) and OpenCV's Canny + HoughLines on the same frames,
   with the bundled ahsl-plus and wire-net beside them.
 - loop: the closed loop's real-time factor (simulated seconds per wall second, 20 Hz camera, one
-  process) with ahsl-plus and the paper's AHSL in the loop against the same episodes with the
-  oracle's features, played without the camera image (the env and controller alone) and with
-  it rendered (each source's figure is also given as a multiple of that one, where the host's
-  speed cancels out); and for each, the median cost of a control step's stages
+  process) with ahsl-plus, wire-net and the paper's AHSL in the loop against the same episodes
+  with the oracle's features, played without the camera image (the env and controller alone)
+  and with it rendered (each source's figure is also given as a multiple of that one, where the
+  host's speed cancels out); and for each, the median cost of a control step's stages
   (:data:`STAGES`), so that a change to any of them shows before and after.
 """
 
@@ -172,13 +172,13 @@ def bench_detector(frames: int, seed: int, model: str | None,
 
 
 def bench_loop(episodes: int, seed: int, sources: tuple[str, ...] | None = None) -> dict:
-    """Real-time factor of the loop in this process: oracle, ahsl-plus and AHSL on the same
-    episodes, with the loop's latency (``LATENCY_STEPS``), and ahsl-plus without it (the
-    world waiting for the detector), on a worker thread through the env step instead of
-    inside it (``overlap="thread"``) and with its detector in a process of its own
-    (``controller.vision``): the same episodes; then the oracle and ahsl-plus with the robot
-    hanging on the wire in the wind (``dynamics="hanging"``, the same seeds).  ``sources``:
-    only these of the labels (default all)."""
+    """Real-time factor of the loop in this process: oracle, ahsl-plus, wire-net (the bundled
+    network) and AHSL on the same episodes, with the loop's latency (``LATENCY_STEPS``), and
+    ahsl-plus without it (the world waiting for the detector), on a worker thread through the
+    env step instead of inside it (``overlap="thread"``) and with its detector in a process of
+    its own (``controller.vision``): the same episodes; then the oracle, ahsl-plus and
+    wire-net with the robot hanging on the wire in the wind (``dynamics="hanging"``, the same
+    seeds).  ``sources``: only these of the labels (default all)."""
     runner = EpisodeRunner()
     res: dict = {}
     try:
@@ -192,12 +192,15 @@ def bench_loop(episodes: int, seed: int, sources: tuple[str, ...] | None = None)
                 ("oracle", SourceSpec("oracle"), False, None, "fixed"),
                 ("oracle_rendered", SourceSpec("oracle"), True, None, "fixed"),
                 ("ahsl-plus", plus, True, None, "fixed"),
+                ("wire-net", SourceSpec("detector", "wire-net"), True, None, "fixed"),
                 ("ahsl", SourceSpec("detector", "ahsl"), True, None, "fixed"),
                 ("ahsl-plus_no_latency", plus0, True, None, "fixed"),
                 ("ahsl-plus_worker_thread", plus, True, "thread", "fixed"),
                 ("ahsl-plus_vision_process", plus_vp, True, None, "fixed"),
                 ("oracle_hanging", SourceSpec("oracle"), False, None, "hanging"),
-                ("ahsl-plus_hanging", plus, True, None, "hanging")):
+                ("ahsl-plus_hanging", plus, True, None, "hanging"),
+                ("wire-net_hanging", SourceSpec("detector", "wire-net"), True, None,
+                 "hanging")):
             if sources is not None and label not in sources:
                 continue
             if spec.vision_process:  # its process started and warmed up outside the timing
