@@ -7,8 +7,9 @@ from controller.app.windplot import by_wind_lines, plot_by_wind
 
 
 def _row(seed, wind, amp, ok, dynamics="hanging"):
-    return {"seed": seed, "set": "A", "dynamics": dynamics, "success": int(ok), "reason": "grasped" if ok else
-            "closed on nothing", "time_to_grasp_s": "7.0" if ok else "", "realtime_factor": "2",
+    return {"seed": seed, "set": "A", "dynamics": dynamics, "success": int(ok),
+            "reason": "grasped" if ok else "closed on nothing",
+            "time_to_grasp_s": "7.0" if ok else "", "realtime_factor": "2",
             "found_rate": "", "wind_mps": wind, "vibration_amplitude_mm": amp}
 
 
