@@ -508,7 +508,7 @@ class GroundWireGraspEnv(gym.Env):
                                          heading)
             hanging.update(self._hanging.apply(cfg.look_x_m + cfg.chassis_x_m,
                                                cfg.gw_catenary_m, abs(cfg.obstacle_x_m)))
-            self._wire_rest = m.body_pos[self._maker.scene.wire_piece_ids].copy()
+            self._wire_rest = m.body_pos[sc.wire_piece_ids].copy()
             self._hanging.settle_wire(d)
             self._follow_wire()
             # The episode's config records the draws as a still frame of the hanging robot

@@ -188,19 +188,19 @@ def bench_loop(episodes: int, seed: int, sources: tuple[str, ...] | None = None)
         plus0 = SourceSpec("detector", "ahsl-plus", latency_steps=0)
         plus_vp = SourceSpec("detector", "ahsl-plus", vision_process=True)
         plus = SourceSpec("detector", "ahsl-plus")
+        net = SourceSpec("detector", "wire-net")
         for label, spec, images, overlap, dynamics in (
                 ("oracle", SourceSpec("oracle"), False, None, "fixed"),
                 ("oracle_rendered", SourceSpec("oracle"), True, None, "fixed"),
                 ("ahsl-plus", plus, True, None, "fixed"),
-                ("wire-net", SourceSpec("detector", "wire-net"), True, None, "fixed"),
+                ("wire-net", net, True, None, "fixed"),
                 ("ahsl", SourceSpec("detector", "ahsl"), True, None, "fixed"),
                 ("ahsl-plus_no_latency", plus0, True, None, "fixed"),
                 ("ahsl-plus_worker_thread", plus, True, "thread", "fixed"),
                 ("ahsl-plus_vision_process", plus_vp, True, None, "fixed"),
                 ("oracle_hanging", SourceSpec("oracle"), False, None, "hanging"),
                 ("ahsl-plus_hanging", plus, True, None, "hanging"),
-                ("wire-net_hanging", SourceSpec("detector", "wire-net"), True, None,
-                 "hanging")):
+                ("wire-net_hanging", net, True, None, "hanging")):
             if sources is not None and label not in sources:
                 continue
             if spec.vision_process:  # its process started and warmed up outside the timing
