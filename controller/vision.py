@@ -110,6 +110,11 @@ class DetectorProcess:
         return value
 
     @property
+    def pid(self) -> int | None:
+        """The child's process id (None once closed)."""
+        return self._proc.pid if self._proc is not None else None
+
+    @property
     def alive(self) -> bool:
         return self._proc is not None and self._proc.is_alive()
 

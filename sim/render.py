@@ -112,7 +112,55 @@ def separated(corners: np.ndarray, centre: np.ndarray, R: np.ndarray, half: np.n
 
     corners (8, 3); centre (G, 3); R (G, 3, 3) world-from-box rotations (columns: the box's
     axes); half (G, 3) half-sizes.  Returns (G,) bool.
+
+    Most boxes of a scene lie far from the view: a box whose bounding sphere (and the region it
+    sweeps) lies beyond one of the frustum's faces by more than the margins (and a slack for
+    rounding) is separated on that face's axis whatever its orientation, and only the others
+    go through the full test.  The answer is the same either way: the sphere's interval on an
+    axis holds the box's.
     """
+    normals, _ = _frustum_axes(corners)
+    sure = _sphere_separated(corners, normals, centre, np.sqrt((half * half).sum(axis=1)),
+                             sweeps, view_margin, sweep_margin)
+    out = sure.copy()
+    rest = np.flatnonzero(~sure)
+    if rest.size:
+        out[rest] = _separated_boxes(corners, centre[rest], R[rest], half[rest], sweeps,
+                                     view_margin, sweep_margin)
+    return out
+
+
+_SLACK_M = 1e-6  # the sphere pre-test's allowance for rounding (m): far above float64's
+
+
+def _sphere_separated(corners: np.ndarray, normals: np.ndarray, centre: np.ndarray,
+                      radius: np.ndarray, sweeps: tuple[np.ndarray, ...], view_margin: float,
+                      sweep_margin: float) -> np.ndarray:
+    """Per sphere: is it, and the region it sweeps along each of ``sweeps``, beyond a face of
+    the frustum (on the axes of its 5 face normals) by more than the margins?  A box inside
+    the sphere is then separated by :func:`_separated_boxes` too (on the same axis)."""
+    length = np.sqrt((normals * normals).sum(axis=1))  # (5,)
+    proj = corners @ normals.T  # (8, 5)
+    f_lo, f_hi = proj.min(axis=0), proj.max(axis=0)
+    c = centre @ normals.T  # (G, 5)
+    r = radius[:, None] * length + _SLACK_M * length
+
+    def apart(lo, hi, margin):
+        gap = margin * length
+        return np.any((hi + gap < f_lo) | (lo - gap > f_hi), axis=1)
+
+    out = apart(c - r, c + r, view_margin)
+    for s in sweeps:
+        shift = _SWEEP_M * (normals @ s)  # (5,)
+        lo, hi = c - r, c + r
+        out &= apart(np.minimum(lo, lo + shift), np.maximum(hi, hi + shift), sweep_margin)
+    return out
+
+
+def _separated_boxes(corners: np.ndarray, centre: np.ndarray, R: np.ndarray, half: np.ndarray,
+                     sweeps: tuple[np.ndarray, ...], view_margin: float, sweep_margin: float
+                     ) -> np.ndarray:
+    """:func:`separated` by the full separating axis test, box by box."""
     normals, edges = _frustum_axes(corners)
     g = len(centre)
     box = R.transpose(0, 2, 1)  # (G, 3, 3): rows are the box's axes

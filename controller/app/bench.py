@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import os
 import statistics
 import tempfile
 import time
@@ -102,6 +103,28 @@ class _TimedSource:
         out = self._source(obs, info)
         self.seconds.append(time.perf_counter() - t0)
         return out
+
+
+def _cpu_seconds(pids: tuple[int, ...] = ()) -> float:
+    """The processor seconds of this process (all its threads) and of the processes ``pids``
+    (read from ``/proc``; those not found count nothing)."""
+    total = time.process_time()
+    for pid in pids:
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2:].split()
+        total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return total
+
+
+def _cores() -> int:
+    """The processor cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 def _play_timed(runner: EpisodeRunner, task, images: bool, overlap: str | None = None
@@ -203,16 +226,26 @@ def bench_loop(episodes: int, seed: int, sources: tuple[str, ...] | None = None)
                 ("wire-net_hanging", net, True, None, "hanging")):
             if sources is not None and label not in sources:
                 continue
+            pids: tuple[int, ...] = ()
             if spec.vision_process:  # its process started and warmed up outside the timing
                 blank = np.zeros((IMAGE_HEIGHT, IMAGE_WIDTH, 3), np.uint8)
                 runner.source(spec).detector.detect(blank)
+                pids = (runner.source(spec).detector.pid,)
+            cpu0 = _cpu_seconds(pids)
             played = [_play_timed(runner, t, images, overlap)
                       for t in episode_tasks(episodes, seed, spec, dynamics=dynamics)]
+            cpu = _cpu_seconds(pids) - cpu0
             rows = [row for row, _ in played]
             steps = [st for _, sts in played for st in sts]
             sim_s = sum(float(r["sim_time_s"]) for r in rows)
             wall = sum(float(r["wall_s"]) for r in rows)
+            cpu_step = cpu / max(len(steps), 1)
             res[label] = {"episodes": len(rows), "sim_s": sim_s, "wall_s": wall,
+                          # what the host bounds: the processor time of a step, and the factor
+                          # it would allow were every core busy all the time
+                          "cpu_ms_per_step": 1000 * cpu_step, "cores_used": cpu / wall,
+                          "cpu_bound_realtime_factor": _cores() * 0.05 / cpu_step
+                          if cpu_step > 0 else None,
                           "latency_steps": spec.latency_steps,
                           "realtime_factor": sim_s / wall,
                           "realtime_factor_median": statistics.median(
@@ -257,6 +290,10 @@ def run(only: str = "all", frames: int = 40, seed: int = 2024, model: str | None
                   f"{v['ms_per_step']:.1f} ms per 50 ms control step"
                   + (f"; {rel:.2f} x the oracle with its image" if rel and k != "oracle_rendered"
                      else ""))
+            if v.get("cpu_bound_realtime_factor"):
+                print(f"  processor time {v['cpu_ms_per_step']:.1f} ms a step on "
+                      f"{v['cores_used']:.2f} cores: with all {_cores()} cores busy, at most "
+                      f"{v['cpu_bound_realtime_factor']:.2f}")
         print(stage_table(r))
     return figures
 

@@ -9,7 +9,14 @@ import pytest
 
 import sim
 from sim.config import frame_rng
-from sim.render import _SWEEP_M, _frustum_corners, separated
+from sim.render import (
+    _SWEEP_M,
+    _frustum_axes,
+    _frustum_corners,
+    _separated_boxes,
+    _sphere_separated,
+    separated,
+)
 
 
 def _rotation(rng):
@@ -63,6 +70,33 @@ def test_separated_boxes_have_no_point_in_the_frustum():
                     pts = np.concatenate([pts, pts + t * sweep])
                 assert not _inside(corners, pts, 0.0).any()
     assert called > 1000
+
+
+def test_the_sphere_pretest_gives_the_full_tests_answer():
+    """The bounding-sphere pre-test only spares the full test boxes it would call separated:
+    the answers are the same box for box, near the view and far from it, with and without
+    sweeps; and the pre-test does spare most of a scene's far boxes."""
+    rng = np.random.default_rng(1)
+    spared = total = 0
+    for _ in range(300):
+        corners = _frustum_corners(rng.normal(size=3), _rotation(rng), rng.uniform(20, 90),
+                                   rng.uniform(0.01, 0.5), rng.uniform(1, 60), rng.uniform(0.5, 2))
+        g = 40
+        centre = rng.normal(size=(g, 3)) * rng.uniform(1, 30)
+        R = np.stack([_rotation(rng) for _ in range(g)])
+        half = rng.uniform(0.001, 2.0, size=(g, 3))
+        s = rng.normal(size=3)
+        s /= np.linalg.norm(s)
+        for sweeps in ((), (s,)):
+            full = _separated_boxes(corners, centre, R, half, sweeps, 0.02, 0.05)
+            np.testing.assert_array_equal(separated(corners, centre, R, half, sweeps, 0.02,
+                                                    0.05), full)
+            radius = np.sqrt((half * half).sum(axis=1))
+            sure = _sphere_separated(corners, _frustum_axes(corners)[0], centre, radius,
+                                     sweeps, 0.02, 0.05)
+            spared += sure.sum()
+            total += full.sum()
+    assert spared > total / 2
 
 
 def test_a_box_across_the_frustum_is_kept():

@@ -2,6 +2,10 @@
 (speed itself is what the bench reports, not what a test checks)."""
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -61,6 +65,10 @@ def test_loop_bench_figures(capsys, monkeypatch):
         assert v["steps"] > 50 and all(x >= 0 for x in v["stages_ms"].values()), k
         assert set(v["stages_ms"]) == set(bench.STAGES), k
         assert _positive(v["relative_to_oracle_rendered"]), k
+        # the processor time: at least the step's own (the loop's thread), and the factor it
+        # would allow on every core is above the one measured, which cannot beat it
+        assert v["cpu_ms_per_step"] > 0 and 0 < v["cores_used"] <= bench._cores() + 0.1, k
+        assert v["cpu_bound_realtime_factor"] >= 0.9 * v["realtime_factor"], k
     # each source against the oracle with its image, same run: that one is 1 against itself
     assert r["oracle_rendered"]["relative_to_oracle_rendered"] == 1.0
     # the detector stage is ahsl-plus's on its camera frames, one a control step (the oracle
@@ -68,3 +76,16 @@ def test_loop_bench_figures(capsys, monkeypatch):
     assert len(calls) == r["ahsl-plus"]["steps"] + r["ahsl-plus_hanging"]["steps"]
     assert set(calls) == {(240, 320, 3)}
     assert "ahsl-plus" in bench.stage_table(r)
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_processor_time_counts_the_processes_named():
+    # a child that does a fixed piece of work; its time is counted once it is named (read
+    # before it is waited for: an ended child keeps its figures until then)
+    child = subprocess.Popen([sys.executable, "-c", "sum(i * i for i in range(3_000_000))"])
+    os.waitid(os.P_PID, child.pid, os.WEXITED | os.WNOWAIT)  # ended, not yet waited for
+    mine = bench._cpu_seconds()
+    both = bench._cpu_seconds((child.pid,))
+    child.wait()
+    assert both - mine > 0.05
+    assert bench._cpu_seconds((child.pid,)) - bench._cpu_seconds() < 0.05  # gone: nothing
