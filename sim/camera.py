@@ -185,6 +185,25 @@ def exposure_scale(e_ref_klx: float, f_number: float = F_NUMBER) -> float:
     return float(luminance * ISO_Q * SATURATION_SPEED / (78.0 * f_number**2))
 
 
+# ------------------------------------------------------------------ per-pixel factors
+# NumPy broadcasts an (H, W) factor over an image's 3 channels (``a[..., None]``) in inner
+# loops of 3 elements, at about 10 times the cost of the same products on whole rows.  These
+# give the same float32 values, element for element, laid out so that the products run on
+# whole rows.
+def per_pixel(a: np.ndarray, channels: int = 3) -> np.ndarray:
+    """``a`` (H, W) repeated over ``channels`` channels: a contiguous (H, W, C) array equal to
+    ``np.broadcast_to(a[..., None], (H, W, C))``."""
+    return cv2.merge([a] * channels).reshape(*a.shape, channels)
+
+
+def times_rgb(img: np.ndarray, rgb: np.ndarray) -> np.ndarray:
+    """``img * rgb`` for an (H, W, 3) image and a colour (3,) of its dtype, computed row by row:
+    the same values."""
+    h, w, c = img.shape
+    flat = np.ascontiguousarray(img).reshape(h, w * c)
+    return (flat * np.tile(np.asarray(rgb, img.dtype), w)).reshape(h, w, c)
+
+
 # ------------------------------------------------------------------ defocus
 def coc_px(depth_m, focus_m: float, f_px: float, f_number: float = F_NUMBER):
     """The thin lens's circle of confusion (diameter, output pixels) at ``depth_m`` (along the
@@ -284,10 +303,10 @@ def defocus(lin: np.ndarray, sigma2_px: np.ndarray, depth_m: np.ndarray) -> np.n
                 cv2.copyTo(blurred, m.view(np.uint8), region)
                 continue
             a = m.astype(np.float32)
-            colour = lin[r0:r1, c0:c1] * a[..., None]
+            colour = lin[r0:r1, c0:c1] * per_pixel(a)
             a_b = _blur(a, sig)
             c_b = _blur(colour, sig)
-            region *= (1.0 - a_b)[..., None]
+            region *= per_pixel(1.0 - a_b)
             region += c_b
     return out
 
@@ -633,7 +652,7 @@ def henyey_greenstein(cos_theta, g: float = DUST_ASYMMETRY):
 @functools.lru_cache(maxsize=4)
 def _scatter_maps(seed: int, h: int, w: int, haze: float, glare: float, vignetting: float
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(the image's factor (H, W, 1): what the dirt and the veil leave of each pixel's light,
+    """(the image's factor (H, W, 3): what the dirt and the veil leave of each pixel's light,
     times the relative illumination; the dirt's share at an eighth of the resolution and the
     relative illumination there, (h/8, w/8, 1) each)."""
     s = smudge_map(seed, h, w) * np.float32(haze)
@@ -642,7 +661,7 @@ def _scatter_maps(seed: int, h: int, w: int, haze: float, glare: float, vignetti
     keep = np.float32(1.0) - s
     keep *= vig
     keep *= np.float32(1 - glare)
-    keep = keep[..., None]
+    keep = per_pixel(keep)  # (H, W, 3): the image's channels in whole rows
     small = (w // 8, h // 8)
     s_small = cv2.resize(s, small, interpolation=cv2.INTER_AREA)[..., None]
     vig_small = cv2.resize(vig, small, interpolation=cv2.INTER_AREA)[..., None]

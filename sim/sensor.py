@@ -177,8 +177,8 @@ def optical_image(scene_rgb: np.ndarray, background: np.ndarray, depth: np.ndarr
         if sigma * far > 2e-3:
             t = np.exp(-np.float32(sigma) * depth * _ray_length(K.tobytes(), w, h))
             t[background] = 1.0
-            lin *= t[..., None]
-            lin += (1 - t)[..., None] * shot.airlight.astype(np.float32)
+            lin *= cam.per_pixel(t)
+            lin += cam.times_rgb(cam.per_pixel(1 - t), shot.airlight.astype(np.float32))
     if shot.spots:
         _draw_spots(lin, shot.spots)
     if sky_lin is not None and background.any():
@@ -215,7 +215,7 @@ def optical_image(scene_rgb: np.ndarray, background: np.ndarray, depth: np.ndarr
         ghosts = cam.flare_ghosts(h, w, shot.sun_uv, halo, cfg.lens_reflectance,
                                   cfg.flare_seed)
         if ghosts is not None:
-            lin += ghosts * shot.sun_rgb
+            lin += cam.times_rgb(ghosts, shot.sun_rgb)
     stats["sun_flux_px"] = float(halo)
     return lin, stats
 

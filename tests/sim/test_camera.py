@@ -429,3 +429,20 @@ def test_env_motion_blur_follows_the_camera(env):
     assert c["cam_rate_radps"] > 0.1
     expected = c["cam_rate_radps"] * c["exposure_s"] * F_PX
     assert c["motion_blur_px"] <= 3 * expected + 0.05
+
+
+def test_per_pixel_factors_give_numpys_values():
+    # the row-wise layouts give the broadcast products' float32 values, element for element,
+    # also on a slice of a larger image (the defocus's regions)
+    rng = np.random.default_rng(3)
+    img = rng.random((40, 50, 3), dtype=np.float32)
+    a = rng.random((60, 70), dtype=np.float32)[5:45, 10:60]
+    rgb = rng.random(3).astype(np.float32)
+    rep = cam.per_pixel(a)
+    assert rep.shape == (40, 50, 3) and rep.flags.c_contiguous
+    np.testing.assert_array_equal(img * rep, img * a[..., None])
+    np.testing.assert_array_equal(cam.times_rgb(img, rgb), img * rgb)
+    np.testing.assert_array_equal(cam.times_rgb(rep, rgb), a[..., None] * rgb)
+    one_row = cam.per_pixel(a[:1])
+    assert one_row.shape == (1, 50, 3)
+    np.testing.assert_array_equal(one_row[0, :, 2], a[0])
