@@ -275,9 +275,16 @@ class OnnxDetector:
     def _patch_scores(self, wire: np.ndarray, shape, ignore):
         boxes = self.grid_boxes(shape)
         m = PATCH_SIDE
-        ii = np.pad(wire.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
         r, c = boxes[:, 0], boxes[:, 1]
-        scores = (ii[r + m, c + m] - ii[r, c + m] - ii[r + m, c] + ii[r, c]) / (m * m)
+        # the summed-area table (a zero row and column first) is read on the patches' top and
+        # bottom rows only, so its sums along the rows are taken on those rows alone: each
+        # row's own sums, the same values
+        rows = np.unique(np.concatenate([r, r + m]))
+        ii = np.zeros((len(rows), wire.shape[1] + 1))
+        inner = rows > 0
+        ii[inner, 1:] = wire.cumsum(0)[rows[inner] - 1].cumsum(1)
+        top, bottom = np.searchsorted(rows, r), np.searchsorted(rows, r + m)
+        scores = (ii[bottom, c + m] - ii[top, c + m] - ii[bottom, c] + ii[top, c]) / (m * m)
         valid = np.ones(len(boxes), bool)
         if ignore is not None:
             valid = ~points_on_mask(ignore, box_centres_uv(boxes, m), shape)

@@ -225,14 +225,16 @@ def _shear_tables(step: np.ndarray, ok: np.ndarray):
     """The per-strip tables :func:`_sheared_sum` interpolates from, flattened over (chunk,
     edge index) so that one index array gathers them: the steps ``step[c, e]``, their
     differences ``step[c, e + 1] − step[c, e]`` and ``ok[c, e] & ok[c, e + 1]`` (the last
-    column of the two pairwise tables is padding, never used)."""
+    column of the two pairwise tables is padding, never used).  The steps and differences are
+    kept channel first (channels, chunk x edge index), so that the per-pixel factors of the
+    gathered values broadcast over whole rows."""
     nch, ne, nc = step.shape
     diff = np.zeros_like(step)
     np.subtract(step[:, 1:], step[:, :-1], out=diff[:, :-1])
     okpair = np.zeros((nch, ne), dtype=bool)
     np.logical_and(ok[:, :-1], ok[:, 1:], out=okpair[:, :-1])
-    return (step.reshape(nch * ne, nc), diff.reshape(nch * ne, nc), okpair.reshape(-1),
-            nch, ne)
+    return (np.ascontiguousarray(step.reshape(nch * ne, nc).T),
+            np.ascontiguousarray(diff.reshape(nch * ne, nc).T), okpair.reshape(-1), nch, ne)
 
 def _sheared_sum(tables, tc: np.ndarray, slopes: np.ndarray, cols: np.ndarray):
     """For each slope s and edge index o in ``cols``: Σ_c |Σ_k step[k](o + s·tc[k])| (linear
@@ -242,15 +244,17 @@ def _sheared_sum(tables, tc: np.ndarray, slopes: np.ndarray, cols: np.ndarray):
     shift = slopes[:, None] * tc[None, :]  # (ns, nch)
     pos = cols[None, None, :] + shift[:, :, None]  # (ns, nch, ncols)
     i0 = np.floor(pos).astype(np.int64)
-    fr = (pos - i0)[..., None]
+    fr = pos - i0
     inside = (i0 >= 0) & (i0 + 1 < ne)
     np.minimum(np.maximum(i0, 0, out=i0), ne - 2, out=i0)
     i0 += (np.arange(nch) * ne)[None, :, None]  # flat (chunk, edge) index
-    vals = step.take(i0, axis=0)
-    vals += fr * diff.take(i0, axis=0)  # (ns, nch, ncols, nc)
+    vals = step.take(i0, axis=1)
+    vals += fr * diff.take(i0, axis=1)  # (nc, ns, nch, ncols)
     good = inside & okpair.take(i0)
-    vals *= good[..., None]
-    return np.abs(vals.sum(axis=1)).sum(axis=2), good.sum(axis=1)
+    vals *= good
+    # over the chunks, then the channels, in order (as the sums over the axes of a channel-last
+    # layout add them: the same values)
+    return np.abs(vals.sum(axis=2)).sum(axis=0), good.sum(axis=1)
 
 def _subpixel(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """Parabolic sub-pixel offset of the peaks ``a[c, idx[c]]`` (0 at the borders)."""
