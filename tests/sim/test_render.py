@@ -43,20 +43,26 @@ def _inside(corners, points, margin):
     return inside
 
 
+def _random_boxes(rng, far_max, spread, half_range, g):
+    """A random frustum (far plane up to ``far_max``), ``g`` boxes about the origin (centres
+    ``spread`` apart, half-sizes in ``half_range``) and a unit sweep direction."""
+    corners = _frustum_corners(rng.normal(size=3), _rotation(rng), rng.uniform(20, 90),
+                               rng.uniform(0.01, 0.5), rng.uniform(1, far_max),
+                               rng.uniform(0.5, 2))
+    centre = rng.normal(size=(g, 3)) * spread
+    R = np.stack([_rotation(rng) for _ in range(g)])
+    half = rng.uniform(*half_range, size=(g, 3))
+    sweep = rng.normal(size=3)
+    return corners, centre, R, half, sweep / np.linalg.norm(sweep)
+
+
 def test_separated_boxes_have_no_point_in_the_frustum():
     """Whatever the test calls separated has no sampled point (of the box, or of the region it
     sweeps) within the margin of the frustum; and it does call boxes separated."""
     rng = np.random.default_rng(0)
     called = 0
     for _ in range(200):
-        corners = _frustum_corners(rng.normal(size=3), _rotation(rng), rng.uniform(20, 90),
-                                   rng.uniform(0.01, 0.5), rng.uniform(1, 6), rng.uniform(0.5, 2))
-        g = 30
-        centre = rng.normal(size=(g, 3)) * 4
-        R = np.stack([_rotation(rng) for _ in range(g)])
-        half = rng.uniform(0.01, 1.5, size=(g, 3))
-        sweep = rng.normal(size=3)
-        sweep /= np.linalg.norm(sweep)
+        corners, centre, R, half, sweep = _random_boxes(rng, 6, 4, (0.01, 1.5), 30)
         for sweeps in ((), (sweep,)):
             sep = separated(corners, centre, R, half, sweeps, 0.05, 0.05)
             called += sep.sum()
@@ -79,14 +85,7 @@ def test_the_sphere_pretest_gives_the_full_tests_answer():
     rng = np.random.default_rng(1)
     spared = total = 0
     for _ in range(300):
-        corners = _frustum_corners(rng.normal(size=3), _rotation(rng), rng.uniform(20, 90),
-                                   rng.uniform(0.01, 0.5), rng.uniform(1, 60), rng.uniform(0.5, 2))
-        g = 40
-        centre = rng.normal(size=(g, 3)) * rng.uniform(1, 30)
-        R = np.stack([_rotation(rng) for _ in range(g)])
-        half = rng.uniform(0.001, 2.0, size=(g, 3))
-        s = rng.normal(size=3)
-        s /= np.linalg.norm(s)
+        corners, centre, R, half, s = _random_boxes(rng, 60, rng.uniform(1, 30), (0.001, 2.0), 40)
         for sweeps in ((), (s,)):
             full = _separated_boxes(corners, centre, R, half, sweeps, 0.02, 0.05)
             np.testing.assert_array_equal(separated(corners, centre, R, half, sweeps, 0.02,
