@@ -119,13 +119,13 @@ def separated(corners: np.ndarray, centre: np.ndarray, R: np.ndarray, half: np.n
     go through the full test.  The answer is the same either way: the sphere's interval on an
     axis holds the box's.
     """
-    normals, _ = _frustum_axes(corners)
-    sure = _sphere_separated(corners, normals, centre, np.sqrt((half * half).sum(axis=1)),
+    axes = _frustum_axes(corners)
+    sure = _sphere_separated(corners, axes[0], centre, np.sqrt((half * half).sum(axis=1)),
                              sweeps, view_margin, sweep_margin)
     out = sure.copy()
     rest = np.flatnonzero(~sure)
     if rest.size:
-        out[rest] = _separated_boxes(corners, centre[rest], R[rest], half[rest], sweeps,
+        out[rest] = _separated_boxes(corners, axes, centre[rest], R[rest], half[rest], sweeps,
                                      view_margin, sweep_margin)
     return out
 
@@ -157,11 +157,13 @@ def _sphere_separated(corners: np.ndarray, normals: np.ndarray, centre: np.ndarr
     return out
 
 
-def _separated_boxes(corners: np.ndarray, centre: np.ndarray, R: np.ndarray, half: np.ndarray,
+def _separated_boxes(corners: np.ndarray, axes: tuple[np.ndarray, np.ndarray],
+                     centre: np.ndarray, R: np.ndarray, half: np.ndarray,
                      sweeps: tuple[np.ndarray, ...], view_margin: float, sweep_margin: float
                      ) -> np.ndarray:
-    """:func:`separated` by the full separating axis test, box by box."""
-    normals, edges = _frustum_axes(corners)
+    """:func:`separated` by the full separating axis test, box by box (``axes``: the
+    frustum's :func:`_frustum_axes`)."""
+    normals, edges = axes
     g = len(centre)
     box = R.transpose(0, 2, 1)  # (G, 3, 3): rows are the box's axes
     parts = [np.broadcast_to(normals, (g, 5, 3)), box,

@@ -229,8 +229,9 @@ def bench_loop(episodes: int, seed: int, sources: tuple[str, ...] | None = None)
             pids: tuple[int, ...] = ()
             if spec.vision_process:  # its process started and warmed up outside the timing
                 blank = np.zeros((IMAGE_HEIGHT, IMAGE_WIDTH, 3), np.uint8)
-                runner.source(spec).detector.detect(blank)
-                pids = (runner.source(spec).detector.pid,)
+                process = runner.source(spec).detector
+                process.detect(blank)
+                pids = (process.pid,)
             cpu0 = _cpu_seconds(pids)
             played = [_play_timed(runner, t, images, overlap)
                       for t in episode_tasks(episodes, seed, spec, dynamics=dynamics)]

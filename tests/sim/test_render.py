@@ -87,7 +87,8 @@ def test_the_sphere_pretest_gives_the_full_tests_answer():
     for _ in range(300):
         corners, centre, R, half, s = _random_boxes(rng, 60, rng.uniform(1, 30), (0.001, 2.0), 40)
         for sweeps in ((), (s,)):
-            full = _separated_boxes(corners, centre, R, half, sweeps, 0.02, 0.05)
+            full = _separated_boxes(corners, _frustum_axes(corners), centre, R, half, sweeps,
+                                    0.02, 0.05)
             np.testing.assert_array_equal(separated(corners, centre, R, half, sweeps, 0.02,
                                                     0.05), full)
             radius = np.sqrt((half * half).sum(axis=1))
